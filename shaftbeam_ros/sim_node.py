@@ -42,13 +42,14 @@ from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import Marker
 
-from . import node_params
+from . import cdr, node_params
 from .presets import PresetError
 from .sim_core import beam_shape_matrix, JOINT_NAMES, NS_PER_S, Simulator
 
@@ -128,7 +129,8 @@ class SimNode(Node):
             raise
         v = self.values
         self.publish_counts = dict.fromkeys(TOPICS, 0)
-        self.node_counts = {'missing_motor': 0, 'missing_field': 0, 'while_paused': 0}
+        self.node_counts = {'missing_motor': 0, 'missing_field': 0, 'while_paused': 0,
+                            'malformed': 0}
         self._lockstep = v['lockstep']
         self._paused = False
         self._rtf = v['realtime_factor']
@@ -146,7 +148,8 @@ class SimNode(Node):
         self._last_kick = None
         self._shape_cache = (None,)
 
-        self._loop_msgs, self._cb_msgs = self._state_messages(), self._state_messages()
+        # serialised state messages: one writer set for the loop thread, one for callbacks
+        self._loop_msgs, self._cb_msgs = self._state_writers(), self._state_writers()
         state_qos = _qos(v['state_qos_reliability'], v['state_qos_depth'])
         cmd_qos = _qos(v['command_qos_reliability'], v['command_qos_depth'])
         self._js_pub = self.create_publisher(JointState, 'joint_states', state_qos)
@@ -154,8 +157,12 @@ class SimNode(Node):
         self._clock_pub = self.create_publisher(ClockMsg, 'clock', state_qos)
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
         self._marker_pub = self.create_publisher(Marker, 'beam_marker', 10)
-        self.create_subscription(JointState, 'joint_command', self._on_joint_command, cmd_qos)
-        self.create_subscription(Float64, 'motor_command', self._on_motor_command, cmd_qos)
+        # raw: the commands arrive as CDR bytes, read by shaftbeam_ros.cdr (3 us, not the
+        # ~30 us of rclpy's message conversion); anything it cannot read goes to rclpy
+        self.create_subscription(JointState, 'joint_command', self._on_joint_command, cmd_qos,
+                                 raw=True)
+        self.create_subscription(Float64, 'motor_command', self._on_motor_command, cmd_qos,
+                                 raw=True)
         srv_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=SERVICE_QUEUE_DEPTH,
                              reliability=ReliabilityPolicy.RELIABLE)
         self.create_service(Trigger, '~/reset', self._on_reset, qos_profile=srv_qos)
@@ -222,38 +229,25 @@ class SimNode(Node):
         """
         Publish joint_states, then beam_root_wrench (and clock), for one instant.
 
-        joint_states goes first: a lockstep controller waits for it.  The message objects
-        are reused (one set for the loop thread, one for the executor's callbacks).
+        joint_states goes first: a lockstep controller waits for it.  The messages are
+        published as CDR bytes from pre-built buffers (:mod:`shaftbeam_ros.cdr`; one set for
+        the loop thread, one for the executor's callbacks): the same bytes on the wire as
+        rclpy's own serialisation, at a tenth of the CPU.
         """
-        js, w, clk = (self._loop_msgs if threading.current_thread() is self._thread
-                      else self._cb_msgs)
+        js, w = (self._loop_msgs if threading.current_thread() is self._thread
+                 else self._cb_msgs)
         sec, nsec = divmod(stamp_ns, NS_PER_S)
-        st = js.header.stamp
-        st.sec, st.nanosec = sec, nsec
-        js.position = vals[0:4]
-        js.velocity = vals[4:8]
-        js.effort = vals[8:12]
-        self._js_pub.publish(js)
-        st = w.header.stamp
-        st.sec, st.nanosec = sec, nsec
-        w.wrench.force.y = vals[11]
-        w.wrench.torque.z = vals[9]
-        self._wrench_pub.publish(w)
+        self._js_pub.publish(js.pack(sec, nsec, vals))
+        self._wrench_pub.publish(w.pack(sec, nsec, (0.0, vals[11], 0.0), (0.0, 0.0, vals[9])))
         self.publish_counts['joint_states'] += 1
         self.publish_counts['beam_root_wrench'] += 1
         if self._publish_clock:
-            st = clk.clock
-            st.sec, st.nanosec = sec, nsec
-            self._clock_pub.publish(clk)
+            self._clock_pub.publish(cdr.pack_clock(sec, nsec))
             self.publish_counts['clock'] += 1
 
     @staticmethod
-    def _state_messages():
-        js = JointState()
-        js.name = list(JOINT_NAMES)
-        w = WrenchStamped()
-        w.header.frame_id = 'beam_root'
-        return js, w, ClockMsg()
+    def _state_writers():
+        return cdr.JointStateWriter(JOINT_NAMES), cdr.WrenchStampedWriter('beam_root')
 
     def _advance_and_publish(self):
         """Advance one control period with the held command and publish (lockstep/step)."""
@@ -270,8 +264,30 @@ class SimNode(Node):
         self._publish_state(vals, stamp)
 
     # ----------------------------------------------------------------- commands
+    def _decode(self, data, msg_type):
+        """Deserialise raw bytes with rclpy (the fallback of the fast readers); None if bad."""
+        try:
+            return deserialize_message(data, msg_type)
+        except Exception:           # noqa: B902 - rclpy raises plain exceptions on bad CDR
+            self.node_counts['malformed'] += 1
+            self._warn_once('malformed', f'undecodable {msg_type.__name__} command '
+                                         f'({len(data)} bytes): ignored; further ones '
+                                         'counted in diagnostics')
+            return None
+
     def _on_joint_command(self, msg):
-        names = list(msg.name)
+        """Take a joint_command: CDR bytes from the raw subscription, or a JointState."""
+        parsed = None
+        if isinstance(msg, (bytes, bytearray)):
+            parsed = cdr.read_joint_state(msg)
+            if parsed is None:
+                msg = self._decode(msg, JointState)
+                if msg is None:
+                    return
+        if parsed is None:
+            names, position, effort = list(msg.name), msg.position, msg.effort
+        else:
+            names, position, _, effort = parsed
         try:
             i = names.index('motor')
         except ValueError:
@@ -283,7 +299,7 @@ class SimNode(Node):
             if other != 'motor' and other not in self._warned_names:
                 self._warn_unknown_name(other)
         field = 'position' if self.sim.config.command_mode == 'position' else 'effort'
-        arr = getattr(msg, field)
+        arr = position if field == 'position' else effort
         if len(arr) <= i:
             self.node_counts['missing_field'] += 1
             self._warn_once('field-' + field, f"joint_command has no {field} for 'motor' "
@@ -293,6 +309,16 @@ class SimNode(Node):
         self._command(arr[i])
 
     def _on_motor_command(self, msg):
+        """Take a motor_command: CDR bytes from the raw subscription, or a Float64."""
+        if isinstance(msg, (bytes, bytearray)):
+            value = cdr.read_float64(msg)
+            if value is None:
+                decoded = self._decode(msg, Float64)
+                if decoded is None:
+                    return
+                value = decoded.data
+            self._command(value)
+            return
         self._command(msg.data)
 
     def _warn_unknown_name(self, name):
@@ -457,11 +483,14 @@ class SimNode(Node):
             run = min(due, max_periods)
             for _ in range(run):
                 with self.lock:
-                    vals = self.sim.advance_period().tolist()
-                    stamp = self.sim.sim_time_ns
+                    # the newest command, received since the last sample, is held over the
+                    # period computed now (the one that ends at this deadline): a controller
+                    # answering sample j acts on (j, j + 1], as in lockstep
                     if self._latest is not None:
                         self.sim.hold(self._latest)
                         self._latest = None
+                    vals = self.sim.advance_period().tolist()
+                    stamp = self.sim.sim_time_ns
                 try:
                     self._publish_state(vals, stamp)
                 except Exception:           # context shut down under us: stop quietly
@@ -523,6 +552,7 @@ class SimNode(Node):
             'rejected_non_finite': str(counts['non_finite']),
             'rejected_missing_motor': str(self.node_counts['missing_motor']),
             'rejected_missing_field': str(self.node_counts['missing_field']),
+            'rejected_malformed': str(self.node_counts['malformed']),
             'commands_while_paused': str(self.node_counts['while_paused']),
             'torque_limit_exceeded': str(tle), 'current_limited_steps': str(ilim),
             'reconfigurations': str(reconf),

@@ -190,7 +190,9 @@ def test_realtime_step_matches_offline_at_the_stamps(ros_domain):
     assert moved.size
     k_a = moved[0] - 1                                     # sample where the step began
     i_before = int(np.flatnonzero(stamps == stamp_ns(before.header.stamp))[0])
-    assert k_a >= i_before + 1                             # causal: applied after it was sent
+    # causal: a command is held from the last sample published before it arrived (at the
+    # earliest the one the test had seen when it sent it), never earlier
+    assert k_a >= i_before
     n = len(msgs) - k_a - 1
     opos, ovel, oeff = _offline([0.5] * n, rate, spp)
     np.testing.assert_allclose(pos[k_a:], opos, rtol=0, atol=1e-9)
