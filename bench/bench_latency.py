@@ -27,6 +27,13 @@ The baseline, in the same run: the same probe against an echo process that repub
 each message at once (same message type, QoS and executor as sim_node): the DDS round trip
 alone.  Target: latency p99 <= one period + round-trip p99.
 
+``--wire raw`` (probe and echo): the probe publishes pre-serialised CDR bytes
+(:class:`shaftbeam_ros.cdr.JointStateWriter`) and takes joint_states / the echo through
+``raw=True`` subscriptions read by :mod:`shaftbeam_ros.cdr`; the echo republishes the bytes
+it receives.  That is what sim_node itself does, so the raw pair measures a controller that
+avoids rclpy's message conversion, against the raw round trip.  ``run()`` measures both wires
+side by side (the main figure stays the message-object one).
+
 Run: ``python bench/bench_latency.py [--quick]`` (prints JSON).
 """
 
@@ -37,8 +44,11 @@ import sys
 import threading
 import time
 
-from common import Child, DOMAINS, emit, install_sigint_stop, summary  # noqa: I100
+from common import (Child, DOMAINS, emit, install_sigint_stop, proc_cpu_seconds,  # noqa: I100
+                    summary)
 import numpy as np
+
+WIRES = ('msg', 'raw')
 
 
 def _qos():
@@ -71,7 +81,8 @@ def child_pong(a):
     from sensor_msgs.msg import JointState
     node = rclpy.create_node('bench_pong')
     pub = node.create_publisher(JointState, 'pong', _qos())
-    node.create_subscription(JointState, 'ping', pub.publish, _qos())
+    # raw: the callback gets the CDR bytes and publishes them as they are
+    node.create_subscription(JointState, 'ping', pub.publish, _qos(), raw=a.wire == 'raw')
     ex = _executor(a.executor)
     ex.add_node(node)
     print('READY', flush=True)
@@ -87,10 +98,13 @@ def child_probe(a):
     Probe: 'rtt' (ping -> pong), 'latency' (joint_command -> joint_states) or 'loop'.
 
     'loop' answers each echo from its callback for n / 1000 s (round trips per second:
-    the ceiling of any lockstep loop between two Python processes).
+    the ceiling of any lockstep loop between two Python processes).  With ``--wire raw``
+    it sends CDR bytes and reads the answers from raw subscriptions.
     """
     rclpy, stop = _init()
     from sensor_msgs.msg import JointState
+    from shaftbeam_ros import cdr
+    raw = a.wire == 'raw'
     node = rclpy.create_node('bench_probe')
     if a.mode == 'latency':
         out_topic, in_topic, field = 'joint_command', 'joint_states', 'effort'
@@ -103,17 +117,24 @@ def child_probe(a):
     def on_msg(msg):
         t = mono()
         state['seen'] += 1
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if raw:
+            parsed, st = cdr.read_joint_state(msg), cdr.read_joint_state_stamp(msg)
+            if parsed is None or st is None:
+                return
+            stamp, vals = st[0] * 1_000_000_000 + st[1], parsed[3]          # effort
+        else:
+            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            vals = None
         w = state['want']
         if w is not None and state['hit'] is None:
-            vals = getattr(msg, field)
+            vals = getattr(msg, field) if vals is None else vals
             if vals and abs(vals[0] - w) <= 1e-9 * max(1.0, abs(w)):
                 state['hit'] = t
                 state['hit_stamp'] = stamp
                 return
         state['stamp'] = stamp
     if a.mode != 'loop':
-        node.create_subscription(JointState, in_topic, on_msg, _qos())
+        node.create_subscription(JointState, in_topic, on_msg, _qos(), raw=raw)
     ex = _executor(a.executor)
     ex.add_node(node)
     end = time.monotonic() + 60.0
@@ -126,10 +147,11 @@ def child_probe(a):
         ex.spin_once(timeout_sec=0.05)
     print('READY', flush=True)
     if a.mode == 'loop':
-        return _callback_loop(rclpy, node, ex, pub, in_topic, stop, a.n / 1000.0)
+        return _callback_loop(rclpy, node, ex, pub, in_topic, stop, a.n / 1000.0, raw)
     rng = random.Random(7)
     msg = JointState()
     msg.name = ['motor']
+    writer = cdr.JointStateWriter(['motor'])         # raw: position, velocity, effort
     lat, sim_periods, timeouts = [], [], 0
     for i in range(a.n):
         if stop.is_set():
@@ -140,7 +162,10 @@ def child_probe(a):
                 ex.spin_once(timeout_sec=max(0.0, gap - time.monotonic()))
         value = (1e-3 + 1e-7 * i) * (1 if i % 2 else -1)
         state['want'], state['hit'] = value, None
-        setattr(msg, field, [value])
+        if raw:
+            msg = writer.pack(0, 0, (0.0, 0.0, value))
+        else:
+            setattr(msg, field, [value])
         stamp_at_send = state['stamp']
         t0 = mono()
         pub.publish(msg)
@@ -152,7 +177,8 @@ def child_probe(a):
         else:
             lat.append(state['hit'] - t0)
             sim_periods.append((state['hit_stamp'] - stamp_at_send) * a.rate / 1e9)
-    res = {'mode': a.mode, 'executor': a.executor, 'probes': len(lat) + timeouts,
+    res = {'mode': a.mode, 'executor': a.executor, 'wire': a.wire,
+           'probes': len(lat) + timeouts,
            'timeouts': timeouts, 'latency_us': summary(lat, 1e-3, (50, 90, 99, 99.9))}
     if a.mode == 'latency':
         # sim periods from the newest state seen at send time to the state that reflects
@@ -163,18 +189,25 @@ def child_probe(a):
     emit(res)
 
 
-def _callback_loop(rclpy, node, ex, pub, in_topic, stop, duration):
-    """Answer every echo from its callback (like a lockstep controller); count per second."""
+def _callback_loop(rclpy, node, ex, pub, in_topic, stop, duration, raw=False):
+    """
+    Answer every echo from its callback (like a lockstep controller); count per second.
+
+    raw: the same message, serialised once, published as bytes; the echoes arrive as bytes.
+    """
+    from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
     count = [0]
     msg = JointState()
     msg.name = ['motor']
     msg.effort = [0.0]
+    if raw:
+        msg = serialize_message(msg)
 
     def on_echo(m):
         count[0] += 1
         pub.publish(msg)
-    node.create_subscription(JointState, in_topic, on_echo, _qos())
+    node.create_subscription(JointState, in_topic, on_echo, _qos(), raw=raw)
     t0 = time.monotonic()
     pub.publish(msg)
     end = t0 + duration
@@ -183,26 +216,44 @@ def _callback_loop(rclpy, node, ex, pub, in_topic, stop, duration):
     el = time.monotonic() - t0
     node.destroy_node()
     rclpy.try_shutdown()
-    emit({'mode': 'loop', 'round_trips_per_s': count[0] / el, 'round_trips': count[0],
-          'duration_s': el})
+    emit({'mode': 'loop', 'wire': 'raw' if raw else 'msg', 'round_trips_per_s': count[0] / el,
+          'round_trips': count[0], 'duration_s': el})
 
 
-def _probe_against(target_args, mode, n, domain, logdir, name, executor='events', rate=1000):
+def _probe_against(target_args, mode, n, domain, logdir, name, executor='events', rate=1000,
+                   wire='msg'):
+    """
+    Run a probe against a target process (echo or sim_node); return the probe's result.
+
+    In 'loop' mode (n / 1000 s long) the CPU of both processes is measured from outside
+    over the middle of the loop: 'probe_cpu_pct' and 'target_cpu_pct' [% of one core].
+    """
     here = os.path.dirname(os.path.abspath(__file__))
     tgt = Child(target_args, domain, os.path.join(logdir, f'{name}_target.log'))
     probe = Child(['python', os.path.join(here, 'bench_latency.py'), '--role', 'probe',
                    '--mode', mode, '--n', str(n), '--executor', executor, '--rate',
-                   str(rate)], domain,
+                   str(rate), '--wire', wire], domain,
                   os.path.join(logdir, f'{name}_probe.log'))
+    cpu = {}
     try:
         if probe.wait_line('READY', 90.0) is None:
             return {'error': f'{name}: probe never connected (logs in {logdir})'}
+        if mode == 'loop' and n >= 2000:
+            time.sleep(0.5)
+            c0 = (proc_cpu_seconds(probe.pid), proc_cpu_seconds(tgt.pid), time.monotonic())
+            time.sleep(n / 1000.0 - 1.0)
+            c1 = (proc_cpu_seconds(probe.pid), proc_cpu_seconds(tgt.pid), time.monotonic())
+            if None not in c0 + c1:
+                el = c1[2] - c0[2]
+                cpu = {'probe_cpu_pct': 100.0 * (c1[0] - c0[0]) / el,
+                       'target_cpu_pct': 100.0 * (c1[1] - c0[1]) / el}
         probe.proc.wait(timeout=max(120.0, n * 0.05))
     except Exception as exc:  # noqa: BLE001 - report, clean up below
         return {'error': f'{name}: {exc!r}'}
     finally:
         res = probe.finish()
         tgt.finish()
+    res.update(cpu)
     return res
 
 
@@ -213,16 +264,21 @@ def sim_args(rate, extra=()):
             'command_mode:=torque', '-p', 'command_timeout:=0.0', *extra]
 
 
-def pong_args(executor='events'):
+def pong_args(executor='events', wire='msg'):
     """Command line of the echo process."""
     here = os.path.dirname(os.path.abspath(__file__))
     return ['python', os.path.join(here, 'bench_latency.py'), '--role', 'pong', '--executor',
-            executor]
+            executor, '--wire', wire]
 
 
-def run(quick=False, n=None, repeats=None, rate=1000, logdir=None):
+def run(quick=False, n=None, repeats=None, rate=1000, logdir=None, wires=WIRES):
     """
     Run benchmark 2: latency through sim_node and the bare round trip, interleaved.
+
+    Each repetition runs, for each wire in turn, the round trip then the latency ('rtt',
+    'latency' for 'msg'; 'rtt_raw', 'latency_raw' for 'raw').  'median', 'bound_p99_us' and
+    'target_met' are the message-object figures (the main one); the raw ones are under
+    'raw' with the same keys.
 
     Returns
     -------
@@ -236,24 +292,36 @@ def run(quick=False, n=None, repeats=None, rate=1000, logdir=None):
     logdir = logdir or tempfile.mkdtemp(prefix='bench_lat_')
     runs = []
     for k in range(repeats):
-        rtt = _probe_against(pong_args(), 'rtt', n, DOMAINS['ping'], logdir, f'rtt{k}')
-        lat = _probe_against(sim_args(rate), 'latency', n, DOMAINS['latency'], logdir,
-                             f'latency{k}', rate=rate)
-        runs.append({'rtt': rtt, 'latency': lat})
+        rec = {}
+        for wire in wires:
+            sfx = '' if wire == 'msg' else '_' + wire
+            rec['rtt' + sfx] = _probe_against(pong_args(wire=wire), 'rtt', n, DOMAINS['ping'],
+                                              logdir, f'rtt{sfx}{k}', wire=wire)
+            rec['latency' + sfx] = _probe_against(sim_args(rate), 'latency', n,
+                                                  DOMAINS['latency'], logdir,
+                                                  f'latency{sfx}{k}', rate=rate, wire=wire)
+        runs.append(rec)
     period_us = 1e6 / rate
 
-    def med(key, q):
-        v = [r[key].get('latency_us', {}).get(q) for r in runs]
-        v = [x for x in v if x is not None]
-        return float(np.median(v)) if v else None
-    m = {q: {'latency': med('latency', q), 'rtt': med('rtt', q)}
-         for q in ('p50', 'p90', 'p99', 'p99.9', 'max')}
-    bound = None if m['p99']['rtt'] is None else period_us + m['p99']['rtt']
-    return {'rate_hz': rate, 'period_us': period_us, 'probes_per_run': n, 'repeats': repeats,
-            'runs': runs, 'median': m, 'bound_p99_us': bound,
-            'target_met': (m['p99']['latency'] is not None and bound is not None
-                           and m['p99']['latency'] <= bound),
-            'timeouts': sum(r['latency'].get('timeouts', 0) for r in runs), 'logdir': logdir}
+    def figures(sfx):
+        def med(key, q):
+            v = [r[key + sfx].get('latency_us', {}).get(q) for r in runs]
+            v = [x for x in v if x is not None]
+            return float(np.median(v)) if v else None
+        m = {q: {'latency': med('latency', q), 'rtt': med('rtt', q)}
+             for q in ('p50', 'p90', 'p99', 'p99.9', 'max')}
+        bound = None if m['p99']['rtt'] is None else period_us + m['p99']['rtt']
+        return {'median': m, 'bound_p99_us': bound,
+                'target_met': (m['p99']['latency'] is not None and bound is not None
+                               and m['p99']['latency'] <= bound),
+                'timeouts': sum(r['latency' + sfx].get('timeouts', 0) for r in runs)}
+    out = {'rate_hz': rate, 'period_us': period_us, 'probes_per_run': n, 'repeats': repeats,
+           'wires': list(wires), 'runs': runs, 'logdir': logdir}
+    out.update(figures('') if 'msg' in wires else {})
+    for wire in wires:
+        if wire != 'msg':
+            out[wire] = figures('_' + wire)
+    return out
 
 
 def main(argv=None):
@@ -264,6 +332,10 @@ def main(argv=None):
     ap.add_argument('--n', type=int, default=None)
     ap.add_argument('--rate', type=int, default=1000, help='sim rate (latency mode) [Hz]')
     ap.add_argument('--executor', choices=('events', 'single_threaded'), default='events')
+    ap.add_argument('--wire', choices=WIRES, default='msg',
+                    help='children: rclpy message objects, or CDR bytes and raw subscriptions')
+    ap.add_argument('--wires', default=','.join(WIRES),
+                    help='benchmark: the wires to measure, comma-separated')
     ap.add_argument('--quick', action='store_true')
     ap.add_argument('--repeats', type=int, default=None)
     a = ap.parse_args(sys.argv[1:] if argv is None else argv)
@@ -272,7 +344,10 @@ def main(argv=None):
     if a.role == 'probe':
         a.n = a.n or 1000
         return child_probe(a)
-    emit(run(a.quick, a.n, a.repeats))
+    wires = tuple(w for w in a.wires.split(',') if w)
+    if not wires or set(wires) - set(WIRES):
+        ap.error(f'--wires: choose among {WIRES}')
+    emit(run(a.quick, a.n, a.repeats, wires=wires))
 
 
 if __name__ == '__main__':
