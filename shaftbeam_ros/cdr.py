@@ -58,6 +58,8 @@ class _Builder:
 
     def string(self, s):
         raw = s.encode('utf-8')
+        if 0 in raw:
+            raise ValueError(f'CDR strings cannot hold NUL characters, got {s!r}')
         self.u32(len(raw) + 1)
         self.buf += raw + b'\x00'
 
@@ -132,7 +134,8 @@ class JointStateWriter:
         sec, nanosec : int
             ``header.stamp``.
         values : sequence of float
-            position, velocity and effort concatenated (3 n values).
+            position, velocity and effort concatenated (the first 3 n values are used,
+            any further ones ignored).
 
         Returns
         -------
@@ -256,6 +259,9 @@ class _Reader:
             return ''
         if p + n > self.end or self.data[p + n - 1] != 0:
             raise ValueError('bad string')
+        if 0 in self.data[p:p + n - 1]:
+            # rclpy reads C strings ('motor\0x' is 'motor'): leave such bytes to it
+            raise ValueError('NUL inside a string')
         self.pos = p + n
         return self.data[p:p + n - 1].decode('utf-8')
 

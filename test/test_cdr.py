@@ -408,9 +408,8 @@ def test_mutated_messages_differential(msg, data):
     _check_against_rclpy(bytes(raw[:cut]))
 
 
-@pytest.mark.xfail(strict=True, reason='cdr.read_joint_state keeps bytes after a NUL in a '
-                   "string; rclpy (C strings) ends it there: 'motor\\x00x' is not 'motor'")
 def test_embedded_nul_in_name():
+    # rclpy reads C strings ('motor\0x' is 'motor'): the fast reader must agree or decline
     data = bytearray(serialize_message(_joint_state(['motorx'], '', 0, 0, [1.0])))
     i = data.index(b'motorx\x00')
     data[i + 5] = 0                              # 'motor\0\0' with length 7
@@ -418,3 +417,12 @@ def test_embedded_nul_in_name():
     assert _same(ref, (['motor'], [1.0], [], []))
     got = cdr.read_joint_state(bytes(data))
     assert got is None or _same(got, ref), got
+
+
+@pytest.mark.parametrize('names, frame_id', [(['mo\x00tor'], ''), (['motor'], 'base\x00')])
+def test_writers_refuse_nul_in_strings(names, frame_id):
+    # rclpy would read such a string cut at the NUL: the bytes would not say what was meant
+    with pytest.raises(ValueError, match='NUL'):
+        cdr.JointStateWriter(names, frame_id)
+    with pytest.raises(ValueError, match='NUL'):
+        cdr.WrenchStampedWriter(frame_id or 'a\x00')
