@@ -159,10 +159,13 @@ class SimNode(Node):
         self._marker_pub = self.create_publisher(Marker, 'beam_marker', 10)
         # raw: the commands arrive as CDR bytes, read by shaftbeam_ros.cdr (3 us, not the
         # ~30 us of rclpy's message conversion); anything it cannot read goes to rclpy
-        self.create_subscription(JointState, 'joint_command', self._on_joint_command, cmd_qos,
-                                 raw=True)
-        self.create_subscription(Float64, 'motor_command', self._on_motor_command, cmd_qos,
-                                 raw=True)
+        cmd_subs = (
+            (self.create_subscription(JointState, 'joint_command', self._on_joint_command,
+                                      cmd_qos, raw=True), self._on_joint_command),
+            (self.create_subscription(Float64, 'motor_command', self._on_motor_command,
+                                      cmd_qos, raw=True), self._on_motor_command))
+        self._take_lock = threading.Lock()
+        self._polled = () if self._lockstep else self._poll_from_loop(cmd_subs)
         srv_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=SERVICE_QUEUE_DEPTH,
                              reliability=ReliabilityPolicy.RELIABLE)
         self.create_service(Trigger, '~/reset', self._on_reset, qos_profile=srv_qos)
@@ -209,9 +212,43 @@ class SimNode(Node):
             self._thread.start()
 
     # ------------------------------------------------------------------ helpers
+    def _poll_from_loop(self, subs):
+        """
+        Take the command subscriptions away from the executor: the loop thread reads them.
+
+        In real time a command only matters at the next deadline, so the loop takes what
+        arrived when it wakes, instead of the executor waking (and taking the GIL) for every
+        command: at 1 kHz that is most of the node's CPU.  The subscriptions stay the node's
+        (same graph, topics and QoS); rclpy's Node keeps the list executors read in
+        ``_subscriptions``.  With an rclpy that does not, the executor keeps them (the node
+        works the same, at a higher CPU cost).
+        """
+        held = getattr(self, '_subscriptions', None)
+        if not isinstance(held, list) or not all(sub in held for sub, _ in subs):
+            return ()
+        for sub, _ in subs:
+            held.remove(sub)
+        return tuple(subs)
+
+    def _drain_commands(self):
+        """Handle the commands that arrived since the last call, oldest first (polled mode)."""
+        for sub, handler in self._polled:
+            limit = 2 * sub.qos_profile.depth + 1      # a flood cannot keep the loop here
+            with self._take_lock:
+                for _ in range(limit):
+                    with sub.handle:
+                        got = sub.handle.take_message(sub.msg_type, sub.raw)
+                    if got is None:
+                        break
+                    handler(got[0])
+
     def destroy_node(self):
         """Stop the loop thread, restore the GIL switch interval, destroy the node."""
         self.stop_loop()
+        with self._take_lock:
+            for sub, _ in self._polled:
+                sub.destroy()
+            self._polled = ()
         prev = getattr(self, '_switch_interval', None)
         if prev is not None and sys.getswitchinterval() == min(prev, GIL_SWITCH_INTERVAL):
             sys.setswitchinterval(prev)
@@ -363,6 +400,7 @@ class SimNode(Node):
 
     # ----------------------------------------------------------------- services
     def _on_reset(self, request, response):
+        self._drain_commands()            # commands sent before the reset act before it
         with self.lock:
             self.sim.reset()
             self._latest = None
@@ -391,6 +429,7 @@ class SimNode(Node):
             response.success = False
             response.message = 'not paused: call ~/pause with data: true first'
             return response
+        self._drain_commands()
         with self.lock:
             if self._latest is not None:
                 self.sim.hold(self._latest)
@@ -454,6 +493,7 @@ class SimNode(Node):
         last_wake = None
         while not self._stop.is_set():
             if self._paused:
+                self._drain_commands()
                 self._wake.wait(0.05)
                 self._wake.clear()
                 last_wake = None
@@ -479,6 +519,7 @@ class SimNode(Node):
                     self._wake_late.append(now - t0 - round((j + 1) * wall_period))
             last_wake = now
             self.loop_counts['wakes'] += 1
+            self._drain_commands()
             max_periods = 1 + -(-self._max_catchup // spp)
             run = min(due, max_periods)
             for _ in range(run):
