@@ -161,12 +161,25 @@ def summary_rows(b):
                      f"DDS round trip {fmt(m['p50']['rtt'])} / {fmt(m['p99']['rtt'])}",
                      f"p99 <= T + RTT p99 = {fmt(lat.get('bound_p99_us'))}",
                      _met(lat.get('target_met'))])
+        raw = lat.get('raw', {})
+        if raw.get('median'):
+            mr = raw['median']
+            rows.append(['2. the same with a raw (CDR bytes) probe, p50 / p99 [us]',
+                         f"{fmt(mr['p50']['latency'])} / {fmt(mr['p99']['latency'])}",
+                         f"raw round trip {fmt(mr['p50']['rtt'])} / {fmt(mr['p99']['rtt'])}",
+                         f"p99 <= T + RTT p99 = {fmt(raw.get('bound_p99_us'))}",
+                         _met(raw.get('target_met'))])
     ls = b.get('lockstep', {})
     if ls.get('median'):
         m = ls['median']
-        rows.append(['3. lockstep control periods per second', fmt(m['periods_per_s']),
-                     f"bare round-trip loop {fmt(m['round_trips_per_s'])}/s", '>= 5000',
-                     _met(ls.get('target_met'))])
+        w = m.get('best_wire', 'msg')
+        rows.append([f'3. lockstep control periods per second ({w} controller)',
+                     fmt(m['periods_per_s']),
+                     f"bare round-trip loop ({w}) {fmt(m['round_trips_per_s'])}/s"
+                     + ''.join(f"; {o} controller {fmt(m[o]['periods_per_s'])}, bare "
+                               f"{fmt(m[o]['round_trips_per_s'])}/s"
+                               for o in ls.get('wires', ()) if o != w and o in m),
+                     '>= 5000', _met(ls.get('target_met'))])
     off = b.get('offline', {})
     if off.get('totals'):
         tot = off['totals']
@@ -255,22 +268,38 @@ def _sec_realtime(r):
 
 
 def _sec_latency(r):
-    rows = [[q, r['median'][q]['latency'], r['median'][q]['rtt']]
+    raw = r.get('raw', {}).get('median', {})
+    rows = [[q, r['median'][q]['latency'], r['median'][q]['rtt'],
+             raw.get(q, {}).get('latency'), raw.get(q, {}).get('rtt')]
             for q in ('p50', 'p90', 'p99', 'p99.9', 'max')]
     sp = [x['latency'].get('sim_periods_to_reflect', {}) for x in r['runs']]
     return (f"{r['repeats']} x {r['probes_per_run']} probes at {r['rate_hz']} Hz, "
             f"{r['timeouts']} timeouts. Sim periods from the newest state seen at send to "
             'the state that reflects the command: p50 '
-            f"{fmt(sp[0].get('p50'))}, p99 {fmt(sp[0].get('p99'))} (first repetition).\n\n"
-            + md_table(['quantile', 'latency [us]', 'DDS round trip [us]'], rows))
+            f"{fmt(sp[0].get('p50'))}, p99 {fmt(sp[0].get('p99'))} (first repetition). "
+            "'raw': the probe and the echo use CDR bytes and raw subscriptions "
+            '(`--wire raw`), interleaved with the message-object runs.\n\n'
+            + md_table(['quantile', 'latency [us]', 'DDS round trip [us]',
+                        'latency, raw probe [us]', 'round trip, raw [us]'], rows))
 
 
 def _sec_lockstep(r):
-    rows = [[i, x['lockstep'].get('periods_per_s'), x['round_trip_loop'].get(
-        'round_trips_per_s'), x['lockstep'].get('sim_cpu_pct'),
-        x['lockstep'].get('controller_cpu_pct')] for i, x in enumerate(r['runs'])]
-    return md_table(['run', 'lockstep periods/s', 'bare round trips/s', 'sim CPU %',
-                     'controller CPU %'], rows)
+    rows = []
+    for i, x in enumerate(r['runs']):
+        for w in r.get('wires', ('msg',)):
+            s = '' if w == 'msg' else '_' + w
+            ls, rt = x.get('lockstep' + s, {}), x.get('round_trip_loop' + s, {})
+            rows.append([i, w, ls.get('periods_per_s'), ls.get('physics_steps_per_s'),
+                         rt.get('round_trips_per_s'), ls.get('sim_cpu_pct'),
+                         ls.get('controller_cpu_pct'), rt.get('target_cpu_pct'),
+                         rt.get('probe_cpu_pct')])
+    return (f"{r['repeats']} x {fmt(r['duration_s'])} s per configuration, interleaved "
+            '(lockstep msg, lockstep raw, bare msg, bare raw); msg: the controller and the '
+            'bare loop use rclpy message objects; raw: CDR bytes and raw subscriptions '
+            f"(`--wire raw`). Target checked on the {r.get('target_wire', 'msg')} wire.\n\n"
+            + md_table(['run', 'wire', 'lockstep periods/s', 'physics steps/s',
+                        'bare round trips/s', 'sim CPU %', 'controller CPU %',
+                        'bare echo CPU %', 'bare probe CPU %'], rows))
 
 
 def _sec_offline(r):
