@@ -519,10 +519,12 @@ class SimNode(Node):
                     self._wake_late.append(now - t0 - round((j + 1) * wall_period))
             last_wake = now
             self.loop_counts['wakes'] += 1
-            self._drain_commands()
             max_periods = 1 + -(-self._max_catchup // spp)
             run = min(due, max_periods)
             for _ in range(run):
+                # per period, not per wake: commands that arrive while a late loop catches
+                # up act during the catch-up (and keep the watchdog armed)
+                self._drain_commands()
                 with self.lock:
                     # the newest command, received since the last sample, is held over the
                     # period computed now (the one that ends at this deadline): a controller
