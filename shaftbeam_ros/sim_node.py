@@ -19,9 +19,10 @@ A thin node around :class:`~shaftbeam_ros.sim_core.Simulator`.  In real-time mod
 dedicated loop thread sleeps until absolute deadlines ``t0 + k T / realtime_factor``
 (``time.monotonic_ns``; no drift), runs the due control periods (a late tick is caught up
 by up to ``max_catchup_steps`` exact physics steps, beyond which an overrun is counted and
-the loop re-synchronises) and publishes each period's state.  Commands, services and
-parameters run in the executor thread and hand their data over under one short lock.  In
-lockstep mode there is no loop thread: each accepted command advances exactly one control
+the loop re-synchronises) and publishes each period's state.  The loop thread also takes
+the commands (before each period) and publishes diagnostics and the marker (in a period's
+slack); services and parameters run in the executor thread and hand their data over under
+one short lock.  In lockstep mode there is no loop thread: each accepted command advances exactly one control
 period and publishes once.  See docs/interface.md for the whole interface.
 """
 
@@ -172,11 +173,17 @@ class SimNode(Node):
         self.create_service(SetBool, '~/pause', self._on_pause, qos_profile=srv_qos)
         self.create_service(Trigger, '~/step', self._on_step, qos_profile=srv_qos)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        if v['diagnostics_rate_hz'] > 0.0:
-            self.create_timer(1.0 / v['diagnostics_rate_hz'], self._publish_diagnostics,
-                              clock=steady)
-        if v['marker_rate_hz'] > 0.0:
-            self.create_timer(1.0 / v['marker_rate_hz'], self._publish_marker, clock=steady)
+        # in real time the loop thread runs these after a period's publish, in its slack: an
+        # executor timer would take the GIL for 0.1-0.2 ms at any moment, delaying a wake-up
+        self._loop_timers = []
+        for rate, callback in ((v['diagnostics_rate_hz'], self._publish_diagnostics),
+                               (v['marker_rate_hz'], self._publish_marker)):
+            if rate <= 0.0:
+                continue
+            if self._lockstep:
+                self.create_timer(1.0 / rate, callback, clock=steady)
+            else:
+                self._loop_timers.append([round(NS_PER_S / rate), callback, None])
         if self._lockstep:
             self.create_timer(0.02, self._lockstep_kick, clock=steady)
         self.add_on_set_parameters_callback(
@@ -471,6 +478,16 @@ class SimNode(Node):
         self._publish_current()
 
     # ---------------------------------------------------------------- real time
+    def _run_loop_timers(self, now):
+        """Run the diagnostics / marker publications that are due (loop thread, wall time)."""
+        for timer in self._loop_timers:
+            period, callback, due = timer
+            if due is None:                  # first one a period after the start
+                timer[2] = now + period
+            elif now >= due:
+                callback()
+                timer[2] = due + period if now - due < period else now + period
+
     def _run_loop(self):
         """Real-time loop: absolute deadlines, bounded catch-up, overrun re-sync."""
         _tight_timer_slack()
@@ -494,6 +511,12 @@ class SimNode(Node):
         while not self._stop.is_set():
             if self._paused:
                 self._drain_commands()
+                try:
+                    self._run_loop_timers(mono())
+                except Exception:           # context shut down under us: stop quietly
+                    if self._stop.is_set() or not self.context.ok():
+                        return
+                    raise
                 self._wake.wait(0.05)
                 self._wake.clear()
                 last_wake = None
@@ -550,6 +573,12 @@ class SimNode(Node):
                 self.loop_counts['overruns'] += 1
                 self.loop_counts['lost_steps'] += (due - run) * spp
                 t0 += round((due - run) * wall_period)
+            try:
+                self._run_loop_timers(mono())
+            except Exception:               # context shut down under us: stop quietly
+                if self._stop.is_set() or not self.context.ok():
+                    return
+                raise
             if rtf == 0.0:
                 time.sleep(0)
 

@@ -24,6 +24,7 @@ classification of the input (the JointState rules of docs/interface.md), not fro
 
 import json
 import math
+import struct
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import fault_report
@@ -42,7 +43,7 @@ SIM = 'shaftbeam_ros.sim_node'
 NAMES = ['motor', 'disk', 'shaft_twist', 'beam_tip']
 TWO_PI = 2.0 * math.pi
 REJECT_KEYS = ('rejected_out_of_range', 'rejected_non_finite', 'rejected_missing_motor',
-               'rejected_missing_field')
+               'rejected_missing_field', 'rejected_malformed')
 KEYS = ('commands_accepted',) + REJECT_KEYS
 LOCKSTEP = ['-p', 'lockstep:=true', '-p', 'marker_rate_hz:=0.0', '-p',
             'diagnostics_rate_hz:=50.0', '-p', 'command_qos_depth:=1000', '-p',
@@ -100,10 +101,16 @@ class Rig:
         assert total(counters(m)) == n_total, 'a command was counted twice'
         return m
 
-    def send(self, msg):
-        """Send one command, wait until it is counted; return (changed keys, diag values)."""
+    def send(self, msg, topic=None):
+        """
+        Send one command, wait until it is counted; return (changed keys, diag values).
+
+        ``msg`` may be CDR bytes (published raw) on ``topic`` 'joint_command' (default) or
+        'motor_command'.
+        """
         before = counters(self.diag_after(self.seen))
-        (self.mc if isinstance(msg, Float64) else self.jc).publish(msg)
+        to_mc = isinstance(msg, Float64) or topic == 'motor_command'
+        (self.mc if to_mc else self.jc).publish(msg)
         self.seen += 1
         d = self.diag_after(self.seen)
         after = counters(d)
@@ -376,4 +383,72 @@ def test_flood_and_two_controllers_in_real_time(ros_domain, tmp_path):
             fault_report.lost('commands of two controllers', sum(sent) - got)
             fault_report.checked(sum(sent))
         assert sim.alive(), sim.describe()
+    assert sim.returncode == 0, sim.describe()
+
+
+def _cdr_be_joint_state(names, position):
+    """Big-endian CDR (encapsulation 00 00) JointState bytes, written here by hand."""
+    out = bytearray(b'\x00\x00\x00\x00')
+
+    def align(n):
+        out.extend(b'\x00' * (-(len(out) - 4) % n))
+
+    def u32(v):
+        align(4)
+        out.extend(struct.pack('>I', v))
+
+    def string(text):
+        raw = text.encode()
+        u32(len(raw) + 1)
+        out.extend(raw + b'\x00')
+    out.extend(struct.pack('>iI', 0, 0))
+    string('')
+    u32(len(names))
+    for n in names:
+        string(n)
+    for arr in (position, [], []):
+        u32(len(arr))
+        if arr:
+            align(8)
+            out.extend(struct.pack(f'>{len(arr)}d', *arr))
+    return bytes(out)
+
+
+@pytest.mark.parametrize('mode', ['lockstep', 'realtime'])
+def test_raw_bytes_the_fast_reader_declines_go_to_rclpy_or_are_counted(ros_domain, mode):
+    from rclpy.serialization import deserialize_message
+    be = _cdr_be_joint_state(['motor'], [0.3])
+    ref = deserialize_message(be, JointState)       # the expectation comes from rclpy
+    assert list(ref.name) == ['motor'] and list(ref.position) == [0.3]
+    inputs = [
+        ('joint_command: LE header + 7 bytes of 0xff', 'joint_command',
+         b'\x00\x01\x00\x00' + b'\xff' * 7, 'rejected_malformed', None),
+        ('joint_command: 3 bytes (shorter than a header)', 'joint_command', b'\x00\x01\x00',
+         'rejected_malformed', None),
+        ('joint_command: big-endian CDR, motor 0.3 rad (rclpy reads it)', 'joint_command', be,
+         'commands_accepted', 0.3),
+        ('motor_command: 5 bytes', 'motor_command', b'\x00\x01\x00\x00\x01',
+         'rejected_malformed', None),
+        ('motor_command: big-endian CDR 0.2 rad', 'motor_command',
+         b'\x00\x00\x00\x00' + struct.pack('>d', 0.2), 'commands_accepted', 0.2),
+    ]
+    args = LOCKSTEP if mode == 'lockstep' else [
+        '-p', 'marker_rate_hz:=0.0', '-p', 'diagnostics_rate_hz:=50.0', '-p',
+        'command_timeout:=0.0']
+    with spawn_node(SIM, args) as sim, RosClient(ros_domain) as ros:
+        rig = Rig(ros, sim)
+        held = 0.0
+        for label, topic, data, key, value in inputs:
+            with case(f'raw bytes ({mode})', label) as row:
+                changed, kv = rig.send(data, topic)
+                assert changed == (key,), (label, changed)
+                if value is not None:          # real time holds it at the next deadline
+                    held = value
+                    kv = diag_values(rig.diags.wait_for_match(
+                        lambda d: float(diag_values(d)['command']) == held,
+                        what=f'the command {held} held'))
+                row.outcome = f"{'/'.join(changed)}; held {float(kv['command']):.6g} rad"
+                assert float(kv['command']) == held
+                assert kv['fault'] == 'none'
+        fault_report.checked(len(inputs))
     assert sim.returncode == 0, sim.describe()
