@@ -320,19 +320,29 @@ class SimNode(Node):
                                          'counted in diagnostics')
             return None
 
+    def _from_wire(self, msg, fast_read, msg_type):
+        """
+        Read a command: (fast reader's result, None) or (None, message object).
+
+        ``msg`` is CDR bytes (raw subscription) or already a message object; bytes the fast
+        reader declines go to rclpy; (None, None) if neither can read them.
+        """
+        if not isinstance(msg, (bytes, bytearray)):
+            return None, msg
+        fast = fast_read(msg)
+        if fast is not None:
+            return fast, None
+        return None, self._decode(msg, msg_type)
+
     def _on_joint_command(self, msg):
         """Take a joint_command: CDR bytes from the raw subscription, or a JointState."""
-        parsed = None
-        if isinstance(msg, (bytes, bytearray)):
-            parsed = cdr.read_joint_state(msg)
-            if parsed is None:
-                msg = self._decode(msg, JointState)
-                if msg is None:
-                    return
-        if parsed is None:
-            names, position, effort = list(msg.name), msg.position, msg.effort
-        else:
+        parsed, msg = self._from_wire(msg, cdr.read_joint_state, JointState)
+        if parsed is not None:
             names, position, _, effort = parsed
+        elif msg is None:
+            return
+        else:
+            names, position, effort = list(msg.name), msg.position, msg.effort
         try:
             i = names.index('motor')
         except ValueError:
@@ -355,16 +365,12 @@ class SimNode(Node):
 
     def _on_motor_command(self, msg):
         """Take a motor_command: CDR bytes from the raw subscription, or a Float64."""
-        if isinstance(msg, (bytes, bytearray)):
-            value = cdr.read_float64(msg)
-            if value is None:
-                decoded = self._decode(msg, Float64)
-                if decoded is None:
-                    return
-                value = decoded.data
-            self._command(value)
-            return
-        self._command(msg.data)
+        value, msg = self._from_wire(msg, cdr.read_float64, Float64)
+        if value is None:
+            if msg is None:
+                return
+            value = msg.data
+        self._command(value)
 
     def _warn_unknown_name(self, name):
         """Warn once per unknown joint name, for the first MAX_WARNED_NAMES names only."""
