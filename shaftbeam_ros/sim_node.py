@@ -151,7 +151,7 @@ class SimNode(Node):
         self._shape_cache = (None,)
 
         # serialised state messages: one writer set for the loop thread, one for callbacks
-        self._loop_msgs, self._cb_msgs = self._state_writers(), self._state_writers()
+        self._loop_writers, self._cb_writers = self._state_writers(), self._state_writers()
         state_qos = _qos(v['state_qos_reliability'], v['state_qos_depth'])
         cmd_qos = _qos(v['command_qos_reliability'], v['command_qos_depth'])
         self._js_pub = self.create_publisher(JointState, 'joint_states', state_qos)
@@ -279,8 +279,8 @@ class SimNode(Node):
         the loop thread, one for the executor's callbacks): the same bytes on the wire as
         rclpy's own serialisation, at a tenth of the CPU.
         """
-        js, w = (self._loop_msgs if threading.current_thread() is self._thread
-                 else self._cb_msgs)
+        js, w = (self._loop_writers if threading.current_thread() is self._thread
+                 else self._cb_writers)
         sec, nsec = divmod(stamp_ns, NS_PER_S)
         self._js_pub.publish(js.pack(sec, nsec, vals))
         self._wrench_pub.publish(w.pack(sec, nsec, (0.0, vals[11], 0.0), (0.0, 0.0, vals[9])))
@@ -496,6 +496,15 @@ class SimNode(Node):
                 timer[2] = due + period if now - due < period else now + period
 
     def _run_loop(self):
+        """Run the real-time loop thread until stopped; quiet if the context shuts down."""
+        try:
+            self._loop()
+        except Exception:           # the context shut down under a take or publish: stop
+            if self._stop.is_set() or not self.context.ok():
+                return
+            raise
+
+    def _loop(self):
         """Real-time loop: absolute deadlines, bounded catch-up, overrun re-sync."""
         _tight_timer_slack()
         prio = self.values['rt_priority']
@@ -518,12 +527,7 @@ class SimNode(Node):
         while not self._stop.is_set():
             if self._paused:
                 self._drain_commands()
-                try:
-                    self._run_loop_timers(mono())
-                except Exception:           # context shut down under us: stop quietly
-                    if self._stop.is_set() or not self.context.ok():
-                        return
-                    raise
+                self._run_loop_timers(mono())
                 self._wake.wait(0.05)
                 self._wake.clear()
                 last_wake = None
@@ -564,12 +568,7 @@ class SimNode(Node):
                         self._latest = None
                     vals = self.sim.advance_period().tolist()
                     stamp = self.sim.sim_time_ns
-                try:
-                    self._publish_state(vals, stamp)
-                except Exception:           # context shut down under us: stop quietly
-                    if self._stop.is_set() or not self.context.ok():
-                        return
-                    raise
+                self._publish_state(vals, stamp)
             self.loop_counts['catchup_periods'] += run - 1
             j += run
             if due > run:
@@ -580,12 +579,7 @@ class SimNode(Node):
                 self.loop_counts['overruns'] += 1
                 self.loop_counts['lost_steps'] += (due - run) * spp
                 t0 += round((due - run) * wall_period)
-            try:
-                self._run_loop_timers(mono())
-            except Exception:               # context shut down under us: stop quietly
-                if self._stop.is_set() or not self.context.ok():
-                    return
-                raise
+            self._run_loop_timers(mono())
             if rtf == 0.0:
                 time.sleep(0)
 
