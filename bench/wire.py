@@ -25,58 +25,9 @@ are the same as in the message the offsets came from.  Any other message is laid
 
 import struct
 
-from shaftbeam_ros.cdr import ENCAPSULATION_LE
+from shaftbeam_ros.cdr import position_offset
 
-_U32 = struct.Struct('<I')
 _STAMP_END = 12                   # encapsulation (4) + header.stamp (8)
-
-
-def _align(pos, n):
-    """Return pos rounded up to a multiple of n, counted from the end of the encapsulation."""
-    return pos + (-(pos - 4) % n)
-
-
-def position_offset(data):
-    """
-    Find where the position array of JointState CDR bytes starts.
-
-    Parameters
-    ----------
-    data : bytes
-        A serialised ``sensor_msgs/JointState`` (little-endian XCDR1).
-
-    Returns
-    -------
-    tuple of int or None
-        ``(offset of position[0], number of positions)``, or None if the bytes are not a
-        well-formed little-endian JointState up to the end of its position array.
-
-    """
-    end = len(data)
-    if end < _STAMP_END or data[:4] != ENCAPSULATION_LE:
-        return None
-    pos = _STAMP_END
-    try:
-        pos = _align(pos, 4)
-        n = _U32.unpack_from(data, pos)[0]                  # header.frame_id
-        pos += 4 + n
-        pos = _align(pos, 4)
-        count = _U32.unpack_from(data, pos)[0]              # name[]
-        pos += 4
-        for _ in range(count):
-            pos = _align(pos, 4)
-            n = _U32.unpack_from(data, pos)[0]
-            pos += 4 + n
-            if pos > end:
-                return None
-        pos = _align(pos, 4)
-        n_pos = _U32.unpack_from(data, pos)[0]              # position[]
-        pos = _align(pos + 4, 8)
-    except struct.error:
-        return None
-    if pos + 8 * n_pos > end:
-        return None
-    return pos, n_pos
 
 
 class StampPositions:

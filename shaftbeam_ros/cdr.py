@@ -300,18 +300,53 @@ def read_joint_state(data):
         return None
     r = _Reader(data)
     try:
-        r.pos += 8                    # header.stamp (not needed by the node)
-        r.string()                    # header.frame_id
-        count = r.u32()
-        if count > MAX_ITEMS:
-            return None
-        names = [r.string() for _ in range(count)]
+        names = _header_and_names(r)
         position = r.doubles()
         velocity = r.doubles()
         effort = r.doubles()
     except (ValueError, struct.error, UnicodeDecodeError):
         return None
     return names, position, velocity, effort
+
+
+def _header_and_names(r):
+    """Read a JointState's header and names with a :class:`_Reader`; return the names."""
+    r.pos += 8                        # header.stamp (read by read_joint_state_stamp)
+    r.string()                        # header.frame_id
+    count = r.u32()
+    if count > MAX_ITEMS:
+        raise ValueError('too many names')
+    return [r.string() for _ in range(count)]
+
+
+def position_offset(data):
+    """
+    Locate the position array in ``sensor_msgs/JointState`` bytes.
+
+    Parameters
+    ----------
+    data : bytes
+        Serialised message.
+
+    Returns
+    -------
+    tuple of int or None
+        ``(offset of position[0] in data, number of positions)``, or None if the bytes are
+        not a well-formed little-endian XCDR1 JointState up to the end of that array.
+
+    """
+    if len(data) < 12 or data[:2] != ENCAPSULATION_LE[:2]:
+        return None
+    r = _Reader(data)
+    try:
+        _header_and_names(r)
+        n = r.u32()
+    except (ValueError, struct.error, UnicodeDecodeError):
+        return None
+    r.align(8)
+    if r.pos + 8 * n > r.end:
+        return None
+    return r.pos, n
 
 
 def read_joint_state_stamp(data):

@@ -220,6 +220,20 @@ def test_read_joint_state_matches_rclpy(msg):
     assert cdr.read_joint_state_stamp(data) == (msg.header.stamp.sec, msg.header.stamp.nanosec)
 
 
+@_settings(200)
+@given(msg=joint_states(max_len=8))
+@example(msg=_joint_state())
+@example(msg=_joint_state(['motor', 'disk', 'shaft_twist', 'beam_tip'], '', 1, 2,
+                          [0.5, 1.5, 2.5, 3.5]))
+def test_position_offset_points_at_rclpys_positions(msg):
+    data = serialize_message(msg)
+    off, n = cdr.position_offset(data)
+    assert n == len(msg.position)
+    assert data[off:off + 8 * n] == _bits(msg.position)
+    if n:                           # bytes cut inside the array are refused
+        assert cdr.position_offset(data[:off + 8 * n - 1]) is None
+
+
 @pytest.mark.parametrize('field', ['name', 'position', 'velocity', 'effort'])
 def test_read_joint_state_max_items(field):
     """MAX_ITEMS entries are read; one more is refused (the caller falls back to rclpy)."""
