@@ -154,21 +154,16 @@ def summary_rows(b):
                      '<= 15 (1 kHz)' if rate == '1000' else '(report)',
                      _met(t['cpu_le_15pct']) if rate == '1000' else ''])
     lat = b.get('latency', {})
-    if lat.get('median'):
-        m = lat['median']
-        rows.append(['2. command-to-state latency p50 / p99 [us], 1 kHz',
-                     f"{fmt(m['p50']['latency'])} / {fmt(m['p99']['latency'])}",
-                     f"DDS round trip {fmt(m['p50']['rtt'])} / {fmt(m['p99']['rtt'])}",
-                     f"p99 <= T + RTT p99 = {fmt(lat.get('bound_p99_us'))}",
-                     _met(lat.get('target_met'))])
-        raw = lat.get('raw', {})
-        if raw.get('median'):
-            mr = raw['median']
-            rows.append(['2. the same with a raw (CDR bytes) probe, p50 / p99 [us]',
-                         f"{fmt(mr['p50']['latency'])} / {fmt(mr['p99']['latency'])}",
-                         f"raw round trip {fmt(mr['p50']['rtt'])} / {fmt(mr['p99']['rtt'])}",
-                         f"p99 <= T + RTT p99 = {fmt(raw.get('bound_p99_us'))}",
-                         _met(raw.get('target_met'))])
+    for label, rtt, r in (('2. command-to-state latency p50 / p99 [us], 1 kHz',
+                           'DDS round trip', lat),
+                          ('2. the same with a raw (CDR bytes) probe, p50 / p99 [us]',
+                           'raw round trip', lat.get('raw', {}) if lat.get('median') else {})):
+        if r.get('median'):
+            m = r['median']
+            rows.append([label, f"{fmt(m['p50']['latency'])} / {fmt(m['p99']['latency'])}",
+                         f"{rtt} {fmt(m['p50']['rtt'])} / {fmt(m['p99']['rtt'])}",
+                         f"p99 <= T + RTT p99 = {fmt(r.get('bound_p99_us'))}",
+                         _met(r.get('target_met'))])
     ls = b.get('lockstep', {})
     if ls.get('median'):
         m = ls['median']
