@@ -236,12 +236,12 @@ class SimNode(Node):
             return ()
         for sub, _ in subs:
             held.remove(sub)
-        return tuple(subs)
+        # at most 2 x depth + 1 takes per call: a flood cannot keep the loop there
+        return tuple((sub, handler, 2 * sub.qos_profile.depth + 1) for sub, handler in subs)
 
     def _drain_commands(self):
         """Handle the commands that arrived since the last call, oldest first (polled mode)."""
-        for sub, handler in self._polled:
-            limit = 2 * sub.qos_profile.depth + 1      # a flood cannot keep the loop here
+        for sub, handler, limit in self._polled:
             with self._take_lock:
                 for _ in range(limit):
                     with sub.handle:
@@ -254,7 +254,7 @@ class SimNode(Node):
         """Stop the loop thread, restore the GIL switch interval, destroy the node."""
         self.stop_loop()
         with self._take_lock:
-            for sub, _ in self._polled:
+            for sub, _, _ in self._polled:
                 sub.destroy()
             self._polled = ()
         prev = getattr(self, '_switch_interval', None)
