@@ -31,14 +31,17 @@ os.environ.pop('ROS_STATIC_PEERS', None)
 os.environ.setdefault('RCUTILS_LOGGING_USE_STDOUT', '0')
 
 # Domain ids 1..100 are safe for Fast DDS port arithmetic; start at a pid-dependent offset
-# so two test runs on one machine are unlikely to share a domain.
-_BASE = 1 + os.getpid() % 50
+# so two test runs on one machine are unlikely to share a domain.  Test runs that must never
+# meet (several work trees tested at once on one machine) each name a disjoint slice with
+# SHAFTBEAM_TEST_DOMAINS=LO-HI (inclusive, within 1..232).
+_LO, _HI = (int(v) for v in os.environ.get('SHAFTBEAM_TEST_DOMAINS', '1-100').split('-'))
+_BASE = os.getpid() % max(1, (_HI - _LO + 1) // 2)
 _IDS = itertools.count()
 
 
 def next_domain_id():
-    """Return a domain id not yet handed out in this test session (1..100)."""
-    return 1 + (_BASE + next(_IDS)) % 100
+    """Return a domain id not yet handed out in this test session (within the slice)."""
+    return _LO + (_BASE + next(_IDS)) % (_HI - _LO + 1)
 
 
 @pytest.fixture
