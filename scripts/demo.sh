@@ -3,9 +3,17 @@
 # rig (sim_node on the default preset, the paper's K = 1, mu_b = mu_s = 0.1 case) with
 # step_commander making the paper's pi/2 step, and print what the rig's sensors read.
 #
-#   bash scripts/demo.sh              # 20 s of wall time
+#   bash scripts/demo.sh              # 20 s of readings, then it stops everything and ends
 #   DURATION=0 bash scripts/demo.sh   # until Ctrl-C
 #   bash scripts/demo.sh -p preset:=bench_rig    # extra sim_node parameters
+#
+# DURATION [s] counts from the first joint_states reading (the nodes need a few seconds to
+# start); if none arrives within START_TIMEOUT s (default 60) the demo fails.  At the end the
+# monitor says how many joint_states it received.  Exit code: 0 when readings arrived and
+# every program ran until told to stop; non-zero when a program failed (e.g. sim_node exits
+# 2 on a bad preset), no reading arrived, or a signal stopped the demo (130 SIGINT / Ctrl-C,
+# 143 SIGTERM, 129 SIGHUP).
+# SHAFTBEAM_SETUP=0 skips scripts/setup.sh and uses SHAFTBEAM_VENV as it is (the tests do).
 #
 # DDS stays on loopback unless you set ROS_AUTOMATIC_DISCOVERY_RANGE yourself; the domain is
 # ROS_DOMAIN_ID if set, else one chosen for this run (printed, so RViz / ros2 CLI can join).
@@ -14,54 +22,150 @@ here=$(cd "$(dirname "$0")/.." && pwd)
 export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
 export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-$((1 + $$ % 100))}
 duration=${DURATION:-20}
-bash "$here/scripts/setup.sh"
+start_timeout=${START_TIMEOUT:-60}
+for v in "DURATION=$duration" "START_TIMEOUT=$start_timeout"; do
+  if ! [[ ${v#*=} =~ ^[0-9]+([.][0-9]*)?$ ]]; then
+    echo "demo: ${v%%=*} must be a number of seconds >= 0, got '${v#*=}'" >&2
+    exit 2
+  fi
+done
+if [[ ${SHAFTBEAM_SETUP:-1} != 0 ]]; then
+  bash "$here/scripts/setup.sh"
+fi
 venv=${SHAFTBEAM_VENV:-$here/.venv}
 ws=${SHAFTBEAM_WS:-$here/build_ws}
-"$venv/bin/colcon" --log-base "$ws/log" build --base-paths "$here" --build-base "$ws/build" \
-  --install-base "$ws/install" --packages-select shaftbeam_ros >/dev/null
+mkdir -p "$ws"
+if ! "$venv/bin/colcon" --log-base "$ws/log" build --base-paths "$here" \
+    --build-base "$ws/build" --install-base "$ws/install" \
+    --packages-select shaftbeam_ros >"$ws/colcon_build.out" 2>&1; then
+  cat "$ws/colcon_build.out" >&2
+  echo "demo: colcon build failed (log above, and under $ws/log)" >&2
+  exit 1
+fi
 set +u
 # shellcheck disable=SC1091
 source "$ws/install/local_setup.bash"
 set -u
-prefix="$ws/install/shaftbeam_ros"
-run() {  # ros2 run when the CLI exists (full install), else the same ament-index path
-  if command -v ros2 >/dev/null 2>&1; then ros2 run shaftbeam_ros "$@"
-  else "$prefix/lib/shaftbeam_ros/$1" "${@:2}"; fi
-}
+# What `ros2 run shaftbeam_ros <exe>` runs (ament index -> <prefix>/lib/shaftbeam_ros/<exe>),
+# started directly so that every PID below is the program itself, not a wrapper.
+lib="$ws/install/shaftbeam_ros/lib/shaftbeam_ros"
 echo "ROS_DOMAIN_ID=$ROS_DOMAIN_ID ROS_AUTOMATIC_DISCOVERY_RANGE=$ROS_AUTOMATIC_DISCOVERY_RANGE"
+
 pids=()
-cleanup() { for p in "${pids[@]}"; do kill -INT "$p" 2>/dev/null || true; done; wait; }
-trap cleanup EXIT INT TERM
-run sim_node --ros-args "$@" & pids+=($!)
-run step_commander --ros-args -p step_value:=1.5707963267948966 -p step_time:=1.0 & pids+=($!)
-"$venv/bin/python" - "$duration" <<'PY' & pids+=($!)
+declare -A names=()
+monitor=
+cleanup() {
+  # SIGINT every program still running (unless they all got the terminal's SIGINT already:
+  # cleanup sent), wait up to 10 s, then SIGTERM (3 s), then SIGKILL.  A second SIGINT
+  # could cut a node's own shutdown short, so each program gets at most one.
+  local p left tries sig first=${1:-INT}
+  trap '' INT TERM HUP          # a second Ctrl-C must not cut the cleanup short
+  for sig in "$first" TERM KILL; do
+    left=()
+    for p in "${pids[@]}"; do
+      if kill -0 "$p" 2>/dev/null; then left+=("$p"); fi
+    done
+    ((${#left[@]})) || break
+    case $sig in
+      INT) kill -INT "${left[@]}" 2>/dev/null || true ;;
+      sent) ;;
+      *) echo "demo: ${names[${left[0]}]}${left[1]:+ and others} still running, SIG$sig" >&2
+         kill "-$sig" "${left[@]}" 2>/dev/null || true ;;
+    esac
+    case $sig in INT | sent) tries=100 ;; TERM) tries=30 ;; *) tries=10 ;; esac
+    while ((tries--)); do
+      for p in "${left[@]}"; do
+        if kill -0 "$p" 2>/dev/null; then break; fi
+        p=
+      done
+      [[ -n $p ]] || break
+      sleep 0.1
+    done
+  done
+  for p in "${pids[@]}"; do wait "$p" 2>/dev/null || true; done
+  pids=()
+}
+on_signal() {
+  # Ctrl-C reaches the whole process group: then the monitor (quick to stop) is gone within
+  # a second and the nodes are stopping already; if it is still there, only this script got
+  # the signal and it is passed on.
+  local tries=10
+  trap '' INT TERM HUP
+  echo "demo: stopped by SIG$1" >&2
+  if [[ $1 == INT && -n ${monitor:-} ]]; then
+    while ((tries--)) && kill -0 "$monitor" 2>/dev/null; do sleep 0.1; done
+  fi
+  if [[ $1 == INT && -n ${monitor:-} ]] && ! kill -0 "$monitor" 2>/dev/null; then
+    cleanup sent
+  else
+    cleanup INT
+  fi
+  exit "$2"
+}
+trap cleanup EXIT
+trap 'on_signal INT 130' INT
+trap 'on_signal TERM 143' TERM
+trap 'on_signal HUP 129' HUP
+
+start() {  # start NAME CMD...: in the background, SIGINT restored (bash ignores it there)
+  local name=$1
+  shift
+  ( trap - INT QUIT; exec "$@" ) &
+  pids+=($!)
+  names[$!]=$name
+}
+start sim_node "$lib/sim_node" --ros-args "$@"
+start step_commander "$lib/step_commander" --ros-args \
+  -p step_value:=1.5707963267948966 -p step_time:=1.0
+( trap - INT QUIT; exec "$venv/bin/python" - "$duration" "$start_timeout" <<'PY'
 """Print the rig's readings twice a second (theta_m, theta_d, twist, tip, root shear)."""
+import signal
 import sys
+import threading
 import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
-duration = float(sys.argv[1])
-rclpy.init()
+duration, start_timeout = float(sys.argv[1]), float(sys.argv[2])
+rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+stop = threading.Event()
+for sig in (signal.SIGINT, signal.SIGTERM):
+    signal.signal(sig, lambda *_: stop.set())
 node = rclpy.create_node('demo_monitor')
-last = {'t': 0.0, 'msg': None}
+got = {'n': 0, 'msg': None, 'first': None}
 
 
 def on_state(msg):
-    last['msg'] = msg
+    got['n'] += 1
+    got['msg'] = msg
+    if got['first'] is None:
+        got['first'] = time.monotonic()
 
 
 node.create_subscription(JointState, 'joint_states', on_state, 10)
 start = time.monotonic()
+last_print = 0.0
+why = 'stopped'
 try:
-    print('   sim t [s]  theta_m [rad]  theta_d [rad]  twist [rad]   tip [mm]  shear [N]')
-    while rclpy.ok() and (duration <= 0 or time.monotonic() - start < duration):
+    print('   sim t [s]  theta_m [rad]  theta_d [rad]  twist [rad]   tip [mm]  shear [N]',
+          flush=True)
+    while not stop.is_set() and rclpy.ok():
         rclpy.spin_once(node, timeout_sec=0.1)
-        m = last['msg']
-        if m is not None and time.monotonic() - last['t'] >= 0.5:
-            last['t'] = time.monotonic()
+        now = time.monotonic()
+        if got['first'] is None:
+            if now - start > start_timeout:
+                why = f'no joint_states within START_TIMEOUT={start_timeout:g} s'
+                break
+            continue
+        if duration > 0 and now - got['first'] >= duration:
+            why = f'DURATION={duration:g} s reached'
+            break
+        m = got['msg']
+        if now - last_print >= 0.5:
+            last_print = now
             t = m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
             p, e = m.position, m.effort
             print(f'{t:12.3f} {p[0]:14.5f} {p[1]:14.5f} {p[2]:12.2e} {1e3 * p[3]:10.4f}'
@@ -69,7 +173,28 @@ try:
 except (KeyboardInterrupt, ExternalShutdownException):
     pass
 finally:
+    span = 0.0 if got['first'] is None else time.monotonic() - got['first']
+    print(f'demo_monitor: {got["n"]} joint_states received in {span:.1f} s ({why})',
+          flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
+sys.exit(0 if got['n'] > 0 else 1)
 PY
-wait "${pids[-1]}" || true
+) &
+pids+=($!)
+names[$!]=demo_monitor
+monitor=$!
+
+# Until the first program ends: the monitor (DURATION reached / no readings) or, too early,
+# a node that failed.  A signal interrupts this wait and runs on_signal.
+rc=0
+done_pid=
+wait -n -p done_pid "${pids[@]}" || rc=$?
+if [[ $done_pid != "$monitor" ]]; then
+  echo "demo: ${names[$done_pid]} exited with code $rc before the demo ended" >&2
+  ((rc)) || rc=1
+elif ((rc)); then
+  echo "demo: the monitor failed (code $rc)" >&2
+fi
+cleanup
+exit "$rc"
