@@ -1,18 +1,36 @@
 #!/usr/bin/env bash
-# Create (or refresh) the project's virtual environment with the PyPI ROS 2 Jazzy toolchain.
-# Idempotent: reinstalls only when a requirements file changed.  Override the location with
-# SHAFTBEAM_VENV and the interpreter with PYTHON (the ros-jazzy wheels need Python 3.11+).
+# Create (or refresh) the project's virtual environment from requirements.lock: the PyPI
+# ROS 2 Jazzy toolchain and every other pip package at the exact versions the tests passed
+# with (refresh the lock with scripts/lock.sh).  Idempotent: reinstalls only when the lock
+# changed (the stamp is the lock's sha256).  `pip check` must pass afterwards.  Override the
+# location with SHAFTBEAM_VENV and the interpreter with PYTHON (the ros-jazzy wheels need
+# Python 3.11+; the lock names the Python it was made with).
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 venv=${SHAFTBEAM_VENV:-$here/.venv}
 py=${PYTHON:-python3}
+lock=$here/requirements.lock
 stamp=$venv/.requirements.sha256
-want=$(cat "$here/requirements.txt" "$here/requirements-dev.txt" | sha256sum | cut -d' ' -f1)
+want=$(sha256sum "$lock" | cut -d' ' -f1)
 if [[ -x $venv/bin/python && -f $stamp && $(cat "$stamp") == "$want" ]]; then
   exit 0
 fi
 "$py" -m venv "$venv"
-"$venv/bin/python" -m pip install -q --upgrade pip >/dev/null
-"$venv/bin/python" -m pip install -q -r "$here/requirements.txt" -r "$here/requirements-dev.txt"
+locked_py=$(sed -n 's/^# python: \([0-9]*\.[0-9]*\).*/\1/p' "$lock")
+have_py=$("$venv/bin/python" -c 'import sys; print("%d.%d" % sys.version_info[:2])')
+if [[ $have_py != "$locked_py" ]]; then
+  echo "setup: warning: requirements.lock was made with Python $locked_py, this is" \
+    "Python $have_py; if an install fails, refresh the lock (scripts/lock.sh) with it" >&2
+fi
+rm -f "$stamp"
+# the locked pip first, then exactly the lock (--no-deps: nothing unlocked sneaks in)
+"$venv/bin/python" -m pip install -q "$(grep -i '^pip==' "$lock")"
+"$venv/bin/python" -m pip install -q --no-deps -r "$lock"
+"$venv/bin/python" -m pip check
+extra=$(comm -13 <(grep -v '^#' "$lock" | tr 'A-Z_' 'a-z-' | sort) \
+  <("$venv/bin/python" -m pip freeze --all | tr 'A-Z_' 'a-z-' | sort))
+if [[ -n $extra ]]; then
+  echo "setup: warning: $venv also holds packages the lock does not name:" $extra >&2
+fi
 echo "$want" > "$stamp"
-echo "environment ready: $venv"
+echo "environment ready: $venv (requirements.lock $want)"
