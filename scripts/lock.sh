@@ -37,8 +37,8 @@ check_format() {  # every line a comment or name==version
     exit 1
   fi
 }
-freeze() {  # freeze VENV [--all]: name==version, sorted case-insensitively
-  "$1/bin/python" -m pip freeze --exclude-editable "${@:2}" | LC_ALL=C sort -f
+freeze() {  # freeze VENV [--all]: name==version (pip freeze minus the egg-info folders
+  "$1/bin/python" "$here/scripts/freeze_env.py" "${@:2}"   # that ROS wheels ship)
 }
 
 echo "lock: resolving requirements.txt + requirements-dev.txt with $pyver"
@@ -64,8 +64,7 @@ freeze "$tmp/apt" > "$tmp/before.txt"
 freeze "$tmp/apt" > "$tmp/after.txt"
 { header 'requirements-extras.lock: pip packages for an apt ROS 2 Jazzy install only.'
   echo '# Into a --system-site-packages venv: pip install -r requirements-extras.lock'
-  LC_ALL=C comm -13 <(LC_ALL=C sort "$tmp/before.txt") <(LC_ALL=C sort "$tmp/after.txt") \
-    | LC_ALL=C sort -f; } > "$tmp/requirements-extras.lock"
+  grep -vxFf "$tmp/before.txt" "$tmp/after.txt" || true; } > "$tmp/requirements-extras.lock"
 check_format "$tmp/requirements-extras.lock"
 if grep -Eiq '^(ros[-_]|rclpy|rcl[-_])' "$tmp/requirements-extras.lock"; then
   echo "lock: the extras lock would pull ROS wheels:" >&2

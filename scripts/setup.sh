@@ -27,10 +27,11 @@ rm -f "$stamp"
 "$venv/bin/python" -m pip install -q "$(grep -i '^pip==' "$lock")"
 "$venv/bin/python" -m pip install -q --no-deps -r "$lock"
 "$venv/bin/python" -m pip check
-extra=$(comm -13 <(grep -v '^#' "$lock" | tr 'A-Z_' 'a-z-' | sort) \
-  <("$venv/bin/python" -m pip freeze --all | tr 'A-Z_' 'a-z-' | sort))
-if [[ -n $extra ]]; then
-  echo "setup: warning: $venv also holds packages the lock does not name:" $extra >&2
+# the venv must now hold exactly the lock (an older venv may keep packages it no longer names)
+if ! diff <(grep -v '^#' "$lock") <("$venv/bin/python" "$here/scripts/freeze_env.py" --all) \
+    > "$venv/.lock.diff"; then
+  echo "setup: warning: $venv differs from requirements.lock ('>' not in the lock):" >&2
+  cat "$venv/.lock.diff" >&2
 fi
 echo "$want" > "$stamp"
 echo "environment ready: $venv (requirements.lock $want)"

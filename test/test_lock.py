@@ -21,7 +21,8 @@ The lock files: exact versions, complete, and an extras lock safe next to an apt
 packages rosdep installs from apt (apt's rclpy messages are compiled against apt's numpy),
 every requirements.txt entry without a rosdep key, each at the main lock's version, and be
 closed under the dependencies pip would otherwise fetch (checked with the installed
-packages' metadata).
+packages' metadata).  The lock has no entry for the ``*.egg-info`` folders the PyPI ROS wheels
+ship among their files (``pip freeze`` lists them, but no index has them).
 """
 
 import hashlib
@@ -92,6 +93,9 @@ def test_the_lock_pins_every_input_exactly():
         assert name in pins, f'requirements.lock does not pin {name}'
     # the PyPI ROS wheels and their transitive ROS packages are in
     assert 'ros-jazzy-rclpy' in pins and 'ros-rmw-fastrtps-cpp' in pins
+    # ... but not the egg-info folders inside them (pip cannot install those by name)
+    shipped = sorted(n for n in ('rclpy', 'sensor-msgs', 'rosidl-parser') if n in pins)
+    assert not shipped, f'requirements.lock pins files of the ROS wheels: {shipped}'
     assert _python_line(LOCK) == _python_line(EXTRAS)
 
 
@@ -148,11 +152,15 @@ def test_a_venv_made_by_setup_sh_holds_exactly_the_lock():
     want = hashlib.sha256(LOCK.read_bytes()).hexdigest()
     if not stamp.is_file() or stamp.read_text().strip() != want:
         pytest.skip(f'{sys.prefix} was not made by scripts/setup.sh from this lock')
-    installed = {_norm(d.metadata['Name']): d.version for d in metadata.distributions()
-                 if os.path.realpath(str(d.locate_file(''))).startswith(
-                     os.path.realpath(sys.prefix))}
+    prefix = os.path.realpath(sys.prefix)
+    dists = [d for d in metadata.distributions()
+             if os.path.realpath(str(d.locate_file(''))).startswith(prefix)]
+    installed = {_norm(d.metadata['Name']): d.version for d in dists}
     pins = _pins(LOCK)
     differ = {n: (v, installed.get(n)) for n, v in pins.items() if installed.get(n) != v}
     assert not differ, f'locked vs installed: {differ}'
-    extra = sorted(set(installed) - set(pins))
+    # not locked, and rightly so: the egg-info folders the ROS wheels ship as their files
+    listed = {_norm(str(f.parts[0]).split('-')[0]) for d in dists for f in d.files or ()
+              if len(f.parts) > 1 and f.parts[0].endswith('.egg-info')}
+    extra = sorted(set(installed) - set(pins) - listed)
     assert not extra, f'installed but not locked: {extra}'
