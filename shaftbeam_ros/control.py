@@ -87,32 +87,93 @@ class ShearGains:
         return replace(self, k_f=self.k_f * g, k_r=self.k_r * g)
 
 
+#: Largest |input| the running law accepts (shear [N], angles [rad], rates [rad/s]); see
+#: :class:`ShearFeedbackLaw` for why a finite input needs a bound at all.
+MAX_INPUT = 1.0e9
+#: Largest |gain| (SI) of a running law, and its shortest rate filter [s]: with inputs
+#: within MAX_INPUT every intermediate and the command stay below 3e27.
+MAX_GAIN = 1.0e9
+MIN_RATE_FILTER = 1.0e-9
+
+
+def _sample(v):
+    """Return v as a float if it is a usable law input (finite, |v| <= MAX_INPUT), else None."""
+    try:
+        v = float(v)
+    except (TypeError, ValueError, OverflowError):
+        return None
+    return v if math.isfinite(v) and abs(v) <= MAX_INPUT else None
+
+
 class ShearFeedbackLaw:
     """
     Run the shear feedback (and PD) law in discrete time, for a controller node.
 
+    The rate filter is the dirty derivative z' = (F - z) / T_f, stepped exactly over the
+    time since the last accepted sample with that sample's F held: z <- e z + (1 - e) F_prev,
+    e = exp(-dt / T_f) (dt < 0, a stamp going back, counts as 0: z is held).  z starts at
+    the first accepted F, so the first rate is 0.
+
+    Bad samples are refused and leave the state as it was.  A sample is refused (NaN
+    returned, :attr:`refused` incremented, filter, last time and last input untouched) when
+    t is not finite or an input the mode uses (shear and target; in torque mode also
+    target_rate, theta_m, theta_m_dot) is not a finite number within +/-MAX_INPUT.  The
+    bound is needed because a finite input can poison the next step: after F = 9e305 N a
+    valid F = 0 gives dF/dt = -9e305 / T_f = -inf, and a filter holding 9e305 would refuse
+    every later sample.  With inputs within MAX_INPUT and gains within MAX_GAIN (checked
+    here) |z| <= MAX_INPUT and |command| < 3e27, so no accepted sample can make the state or
+    the command non-finite.  Consequence (what the tests assert): for any sequence of
+    samples, the commands returned for the accepted ones are exactly (bit for bit) those a
+    fresh law returns when given only the accepted samples; bad samples never change a
+    later command.  In position mode theta_m, theta_m_dot and target_rate are not used and
+    not checked.
+
     Parameters
     ----------
     gains : ShearGains
-        The gains (SI).
+        The gains (SI); |k_f|, |k_r|, |k_p|, |k_d| <= MAX_GAIN, rate_filter >=
+        MIN_RATE_FILTER [s].
     mode : {'position', 'torque'}
         What the command is: servo reference [rad] or motor torque [N m].
     limit : float, optional
-        Symmetric saturation of the command (rad or N m); None = none.
+        Symmetric saturation of the command (rad or N m); None, <= 0 or inf = none.
+
+    Attributes
+    ----------
+    refused : int
+        Samples refused since construction (not cleared by :meth:`reset`).
+    shear_rate : float
+        dF/dt of the last accepted sample [N/s].
 
     """
 
     def __init__(self, gains, mode='position', limit=None):
         if mode not in ('position', 'torque'):
             raise ValueError(f"mode must be 'position' or 'torque', got {mode!r}")
+        for name in ('k_f', 'k_r', 'k_p', 'k_d'):
+            v = getattr(gains, name)
+            if not abs(v) <= MAX_GAIN:
+                raise ValueError(f'gain {name} must be within +/-{MAX_GAIN:g} for a running '
+                                 f'law, got {v!r}')
+        if not gains.rate_filter >= MIN_RATE_FILTER:
+            raise ValueError(f'rate_filter must be >= {MIN_RATE_FILTER:g} s for a running '
+                             f'law, got {gains.rate_filter!r}')
+        if limit is not None:
+            limit = float(limit)
+            if math.isnan(limit):
+                raise ValueError(f'limit must be a number (<= 0 or inf: none), got {limit!r}')
+            if limit <= 0.0 or math.isinf(limit):
+                limit = None
         self.gains = gains
         self.mode = mode
-        self.limit = None if limit is None or limit <= 0 else float(limit)
+        self.limit = limit
+        self.refused = 0
         self.reset()
 
     def reset(self):
-        """Forget the filter state and the last time."""
+        """Forget the filter state, the last time and the last input."""
         self._filt = None
+        self._filt_in = None
         self._t = None
         self.shear_rate = 0.0
 
@@ -123,7 +184,8 @@ class ShearFeedbackLaw:
         Parameters
         ----------
         t : float
-            Time of the measurement [s] (the filter uses the step from the last call).
+            Time of the measurement [s] (the filter uses the step from the last accepted
+            sample).
         shear : float
             Root shear force F_y [N].
         target, target_rate : float
@@ -134,33 +196,38 @@ class ShearFeedbackLaw:
         Returns
         -------
         float
-            theta_ref [rad] (position mode) or motor torque [N m] (torque mode); NaN when
-            an input is not finite or the result overflows (the caller publishes nothing;
-            the filter restarts at the next valid sample).
+            theta_ref [rad] (position mode) or motor torque [N m] (torque mode); NaN when the
+            sample is refused (see the class: the caller publishes nothing, the state is
+            unchanged).
 
         """
         g = self.gains
-        inputs = (t, shear, target, target_rate, theta_m, theta_m_dot)
-        if not all(math.isfinite(v) for v in inputs):
-            self.reset()                   # never let one bad sample poison the filter
+        try:
+            t = float(t)
+        except (TypeError, ValueError, OverflowError):
+            t = math.nan
+        used = (shear, target) if self.mode == 'position' else \
+            (shear, target, target_rate, theta_m, theta_m_dot)
+        vals = [_sample(v) for v in used]
+        if not math.isfinite(t) or None in vals:
+            self.refused += 1
             return math.nan
+        shear, target = vals[0], vals[1]
         if self._filt is None:
-            self._filt = float(shear)
+            filt = shear
         else:
-            dt = max(float(t) - self._t, 0.0)
-            a = 1.0 - math.exp(-dt / g.rate_filter)
-            self._filt += a * (self._filt_in - self._filt)
-        self._t = float(t)
-        self._filt_in = float(shear)
-        self.shear_rate = (shear - self._filt) / g.rate_filter
-        fb = g.k_f * shear + g.k_r * self.shear_rate
+            x = -max(t - self._t, 0.0) / g.rate_filter    # -inf when dt overflows: e = 0
+            filt = math.exp(x) * self._filt - math.expm1(x) * self._filt_in
+        rate = (shear - filt) / g.rate_filter
+        fb = g.k_f * shear + g.k_r * rate
         if self.mode == 'position':
             u = target + fb
         else:
-            u = g.k_p * (target - theta_m) + g.k_d * (target_rate - theta_m_dot) + fb
-        if not math.isfinite(u):
-            self.reset()                   # an overflow (1e308 inputs): start afresh
+            u = g.k_p * (target - vals[3]) + g.k_d * (vals[2] - vals[4]) + fb
+        if not math.isfinite(u):           # unreachable within the bounds; state unchanged
+            self.refused += 1
             return math.nan
+        self._filt, self._filt_in, self._t, self.shear_rate = filt, shear, t, rate
         if self.limit is not None:
             u = min(max(u, -self.limit), self.limit)
         return u

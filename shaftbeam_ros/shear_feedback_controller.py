@@ -27,7 +27,10 @@ after Diken's shear-force feedback to the servo (J. Sound Vib. 232(3), 2000) and
 Guo's shear force feedback (IEEE TAC 42(1), 1997).  At rest F_y = 0, so the motor still
 settles on theta_t.  Gains, their choice and the closed-loop eigenvalues:
 ``shaftbeam_ros.control`` and docs/experiments.md.  One command is published per
-(joint_states, beam_root_wrench) pair of the same stamp.
+(joint_states, beam_root_wrench) pair of the same stamp.  A pair whose shear (or, in torque
+mode, motor position / velocity) is missing, not finite or beyond
+``shaftbeam_ros.control.MAX_INPUT`` gets no command, is counted in ``refused`` and leaves
+the rate filter as it was (:class:`shaftbeam_ros.control.ShearFeedbackLaw`).
 """
 
 import sys
@@ -80,6 +83,8 @@ class ShearFeedbackController(CommandNode):
         if self.state is None:
             return None
         if self.source == 'wrench':
+            if self.wrench is None:        # timer trigger: no wrench yet
+                return None
             shear = float(self.wrench.wrench.force.y)
         else:
             shear = self.joint('beam_tip', 'effort')

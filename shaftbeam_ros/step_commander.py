@@ -20,8 +20,16 @@ position mode, ``effort`` [N m] in torque mode).  With ``trigger: state`` (defau
 answers every ``joint_states`` with one command stamped with that state's time, so it runs
 unchanged against the real-time node, the lockstep node and hardware; with ``trigger:
 timer`` it publishes at ``command_rate_hz`` on the node clock.  The sequence time starts at
-the first state received (or the first tick).  :class:`CommandNode` is the base of the
-other controllers.
+the stamp of the first command published (the first state, or tick, that got one); a later
+stamp before that start evaluates the sequence before its start (its ``initial`` value)
+and changes nothing.  :class:`CommandNode` is the base of the other controllers.
+
+Bad input never poisons a controller: a sample whose command would not be finite (a joint
+or field missing from joint_states, NaN / inf / out-of-range values: the laws of
+:mod:`shaftbeam_ros.control` refuse it and keep their state) gets no command, is counted in
+``refused`` (printed with the publish counts at exit) and leaves every held value (the
+sequence start, the law's filter) as it was, so the next valid sample gets the command a
+fresh controller given only the valid samples would publish.
 """
 
 import json
@@ -110,6 +118,8 @@ class CommandNode(Node):
             ReliabilityPolicy.BEST_EFFORT
         qos = QoSProfile(depth=g('qos_depth').value, reliability=rel)
         self.publish_counts = {'joint_command': 0}
+        #: samples (states, pairs or ticks) that got no command: an input missing or refused
+        self.refused = 0
         self._t0 = None
         self.state = None
         self.wrench = None
@@ -145,12 +155,13 @@ class CommandNode(Node):
 
     def _emit(self, stamp):
         t = stamp.sec + 1e-9 * stamp.nanosec
-        if self._t0 is None:
-            self._t0 = t
-        target, rate = self.trajectory.evaluate(t - self._t0)
+        t0 = t if self._t0 is None else self._t0   # kept only once a command is published
+        target, rate = self.trajectory.evaluate(t - t0)
         value = self.compute(t, target, rate)
         if value is None or not math.isfinite(value):
+            self.refused += 1
             return
+        self._t0 = t0
         cmd = JointState()
         cmd.header.stamp = stamp
         cmd.name = ['motor']
@@ -162,13 +173,13 @@ class CommandNode(Node):
         self.publish_counts['joint_command'] += 1
 
     def joint(self, name, field='position'):
-        """Return a joint_states value of the latest state (0 when absent)."""
+        """Return a joint_states value of the latest state (NaN when absent: refused)."""
         s = self.state
         if s is None or name not in s.name:
-            return 0.0
+            return math.nan
         arr = getattr(s, field)
         i = list(s.name).index(name)
-        return float(arr[i]) if len(arr) > i else 0.0
+        return float(arr[i]) if len(arr) > i else math.nan
 
     def compute(self, t, target, target_rate):
         """Return the command for time t: here the sequence value itself."""
@@ -187,7 +198,9 @@ class StepCommander(CommandNode):
 
 def run(node_class, args=None):
     """
-    Spin a controller node until SIGINT / SIGTERM; then print its publish counts as JSON.
+    Spin a controller node until SIGINT / SIGTERM; then print its counts as one JSON line.
+
+    ``{"node": name, "published": {"joint_command": n}, "refused": m}``.
 
     The signals only set a flag checked between callbacks, so a command is never cut
     between being published and being counted.
@@ -223,8 +236,8 @@ def run(node_class, args=None):
         code = fail(exc)
     finally:
         if node is not None:
-            print(json.dumps({'node': node.get_name(), 'published': node.publish_counts}),
-                  flush=True)
+            print(json.dumps({'node': node.get_name(), 'published': node.publish_counts,
+                              'refused': node.refused}), flush=True)
             node.destroy_node()
         rclpy.try_shutdown()
     return code

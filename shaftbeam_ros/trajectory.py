@@ -249,17 +249,31 @@ class Trajectory:
         """
         Return the value and rate at time t [s].
 
+        The sequence has no state: any t gives the same answer every time.  +inf is after
+        every segment (the final value, rate 0), -inf before all (``initial``, rate 0).
+
         Parameters
         ----------
         t : float
-            Time from the start of the run [s].
+            Time from the start of the run [s], not NaN.
 
         Returns
         -------
         tuple of float
-            (value, rate).
+            (value, rate), both finite (every field is within +/-MAX_MAGNITUDE).
+
+        Raises
+        ------
+        ValueError
+            When t is NaN or not a number (no time to evaluate at).
 
         """
+        try:
+            t = float(t)
+        except (TypeError, ValueError, OverflowError):
+            t = math.nan
+        if math.isnan(t):
+            raise ValueError(f't must be a time [s] (not NaN), got {t!r}')
         v, r = self.initial, 0.0
         for seg in self.segments:
             if t < seg.at:
