@@ -213,3 +213,111 @@ def test_law_validates_and_saturates():
         control.ShearFeedbackLaw(control.ShearGains(), mode='velocity')
     law = control.ShearFeedbackLaw(control.ShearGains(k_p=10.0), 'torque', limit=2.0)
     assert law.update(0.0, 0.0, target=1.0) == 2.0
+
+
+# ------------------------------------------------- bad samples never poison the law
+# Expected values are the law's closed forms written out here: the first accepted sample
+# has z = F (rate 0); later z = e z + (1 - e) F_prev with e = exp(-dt / T_f) over the time
+# since the last accepted sample; rate = (F - z) / T_f.
+KF, KR, TF, KP, KD = -0.05, 0.001, 0.005, 4.0, 0.5
+BAD = [8.98846567431158e305, math.inf, -math.inf, math.nan, 1e308, -1e308]
+SUBNORMALS = [5e-324, -5e-324, 2.2250738585072e-309]
+
+
+def _law(mode='position', **kw):
+    g = control.ShearGains(k_f=KF, k_r=KR, rate_filter=TF, k_p=KP, k_d=KD)
+    return control.ShearFeedbackLaw(g, mode, **kw)
+
+
+def test_law_refuses_the_shear_that_poisoned_the_controller():
+    # hypothesis found it: F = 8.99e305 N was accepted, then a valid F = 0 gave
+    # dF/dt = -8.99e305 / T_f = -inf and no command
+    law = _law()
+    assert math.isnan(law.update(0.0, 8.98846567431158e305, target=0.3))
+    assert law.refused == 1
+    assert law.update(1.0, 0.0, target=0.3) == 0.3              # first accepted: z = F
+    assert law.update(1.001, 2.0, target=0.3) == pytest.approx(
+        0.3 + KF * 2.0 + KR * 2.0 / TF, rel=1e-12)              # z held F = 0 over dt
+    assert math.isnan(law.update(1.002, 8.98846567431158e305, target=0.3))
+    # z: 0 driven by F = 2 from t = 1.001 to 1.003 (the refused sample is not there)
+    z = 2.0 * (1.0 - math.exp(-0.002 / TF))
+    assert law.update(1.003, 2.0, target=0.3) == pytest.approx(
+        0.3 + KF * 2.0 + KR * (2.0 - z) / TF, rel=1e-12)
+    assert law.refused == 2
+
+
+def _call(law, t, **kw):
+    args = {'shear': 0.0, 'target': 0.3, 'target_rate': 0.0, 'theta_m': 0.1,
+            'theta_m_dot': 0.2}
+    args.update(kw)
+    return law.update(t, **args)
+
+
+FIELDS = [('position', 'shear'), ('position', 'target'), ('position', 't'),
+          ('torque', 'shear'), ('torque', 'target'), ('torque', 'target_rate'),
+          ('torque', 'theta_m'), ('torque', 'theta_m_dot'), ('torque', 't')]
+
+
+@pytest.mark.parametrize('mode,field', FIELDS)
+@pytest.mark.parametrize('bad', BAD)
+def test_a_bad_sample_is_refused_and_leaves_the_state_as_it_was(mode, field, bad):
+    if field == 't' and math.isfinite(bad):
+        bad = math.nan                                # any finite time is a time
+    law = _law(mode)
+    first = _call(law, 0.0, shear=1.0)
+    t_bad = bad if field == 't' else 0.001
+    kw = {} if field == 't' else {field: bad}
+    assert math.isnan(_call(law, t_bad, **kw))
+    assert law.refused == 1
+    got = _call(law, 0.002, shear=-1.0)
+    # z: 1 held (its own input) -> 1; rate = (-1 - 1) / T_f
+    rate = -2.0 / TF
+    pd = KP * (0.3 - 0.1) + KD * (0.0 - 0.2) if mode == 'torque' else 0.3
+    assert first == pytest.approx(pd + KF * 1.0, rel=1e-12)
+    assert got == pytest.approx(pd + KF * -1.0 + KR * rate, rel=1e-12)
+    # a bad first sample: the next valid one is the first (z = F, rate 0)
+    law = _law(mode)
+    assert math.isnan(_call(law, t_bad, **kw))
+    assert _call(law, 0.002, shear=-1.0) == pytest.approx(pd + KF * -1.0, rel=1e-12)
+
+
+@pytest.mark.parametrize('tiny', SUBNORMALS)
+def test_subnormal_and_edge_inputs_are_valid_samples(tiny):
+    law = _law('torque')
+    u0 = _call(law, 0.0, shear=tiny, theta_m=tiny, theta_m_dot=tiny)
+    assert u0 == pytest.approx(KP * 0.3 + KF * tiny, rel=1e-12)
+    big = control.MAX_INPUT
+    u1 = _call(law, 0.001, shear=big)
+    # z: tiny held -> tiny (to 1 ulp); rate = (big - tiny) / T_f
+    assert u1 == pytest.approx(KP * 0.2 - KD * 0.2 + KF * big + KR * big / TF, rel=1e-12)
+    assert math.isnan(_call(law, 0.002, shear=math.nextafter(big, math.inf)))
+    assert law.refused == 1
+    # position mode ignores (and does not check) the motor terms
+    law = _law('position')
+    assert _call(law, 0.0, shear=tiny, theta_m=math.nan, theta_m_dot=math.inf,
+                 target_rate=-math.inf) == 0.3 + KF * tiny
+
+
+@pytest.mark.parametrize('mode', ['position', 'torque'])
+def test_after_bad_samples_a_long_gap_gives_the_static_command_exactly(mode):
+    law = _law(mode)
+    for k, bad in enumerate(BAD + ['abc', None, [1.0]]):
+        _call(law, 0.001 * k, shear=2.0)
+        assert math.isnan(_call(law, 0.001 * k + 0.0005, shear=bad))
+    assert law.refused == len(BAD) + 3
+    # dt / T_f = 2000: e = exp(-2000) = 0 exactly, z = the held F = 1.5, rate 0 exactly
+    _call(law, 1.0, shear=1.5)
+    got = _call(law, 11.0, shear=1.5)
+    pd = KP * (0.3 - 0.1) + KD * (0.0 - 0.2) if mode == 'torque' else 0.3
+    assert got == pd + KF * 1.5
+    assert law.shear_rate == 0.0
+
+
+def test_running_law_bounds_its_gains_and_limit():
+    for kw in ({'k_f': 2e9}, {'k_r': -1e10}, {'k_p': 1e300}, {'rate_filter': 1e-12}):
+        with pytest.raises(ValueError):
+            control.ShearFeedbackLaw(control.ShearGains(**kw))
+    with pytest.raises(ValueError):
+        control.ShearFeedbackLaw(control.ShearGains(), limit=math.nan)
+    law = control.ShearFeedbackLaw(control.ShearGains(k_p=1.0), 'torque', limit=math.inf)
+    assert law.limit is None and law.update(0.0, 0.0, target=5.0) == 5.0

@@ -83,3 +83,15 @@ def test_invalid_sequences_are_rejected(bad):
     with pytest.raises(Exception) as info:
         Trajectory.from_yaml(bad)
     assert info.type.__name__ in ('ValueError', 'ConstructorError')
+
+
+def test_any_time_gives_a_finite_value_or_value_error():
+    tr = Trajectory.from_yaml(YAML)
+    for t in (math.inf, 1e308, 8.98846567431158e305):
+        assert tr.evaluate(t) == (0.0, 0.0)              # after the last segment (sine)
+    for t in (-math.inf, -1e308, -5e-324, 5e-324, 2.2250738585072e-309, 0.0):
+        assert tr.evaluate(t) == (0.1, 0.0)              # before the step at 0.5 s
+    for bad in (math.nan, 'abc', None):
+        with pytest.raises(ValueError):
+            tr.evaluate(bad)
+    assert tr.evaluate(2.0) == pytest.approx((1.0, -0.5))  # no state: unaffected
