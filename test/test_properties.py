@@ -26,19 +26,31 @@ mismatched arrays, unknown names, wrong types):
   docs/interface.md rules say (computed here independently), keep the state finite, the
   held command within its limit and count each command exactly once;
 - sim_node's parameter callback never raises and a refused change leaves everything as it
-  was; the controllers' handlers never raise nor publish a non-finite command, and recover
-  as soon as a valid input arrives; preset, scenario and sequence readers only raise their
-  ValueError.
+  was;
+- the shear feedback / PD law refuses (and counts) every bad sample, and its commands on
+  the others are bit for bit those of a fresh law given only them (and match the law
+  written out by hand); every controller node (step_commander, pd_controller,
+  shear_feedback_controller in position / wrench and torque / joint_states) never raises
+  nor publishes a non-finite command, answers a valid input at once, with the closed form
+  at once (memoryless) or once the rate filter has settled, and publishes bit for bit what
+  a fresh node given only the valid inputs publishes;
+- preset, scenario and sequence readers only raise their ValueError.
+
+Every example builds its own objects (a fresh node in a fresh context for the ROS
+handlers); no fixture is shared across examples.
 """
 
+from contextlib import contextmanager
 import math
+import pathlib
+import tempfile
 
 from fault_report import case
 from hypothesis import assume, example, given, HealthCheck, settings, strategies as st
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
-from shaftbeam_ros import presets, scenario, trajectory
+from shaftbeam_ros import control, presets, scenario, trajectory
 from shaftbeam_ros.integrate import ZohStepper
 from shaftbeam_ros.model import ShaftBeamModel
 from shaftbeam_ros.params import beam_inertia_fraction, NondimParams, ServoParams
@@ -48,9 +60,15 @@ import yaml
 pytest_plugins = ['fault_report']
 pytestmark = pytest.mark.timeout(300)
 
-SETTINGS = settings(max_examples=60, deadline=None, database=None, derandomize=True,
-                    suppress_health_check=[HealthCheck.too_slow,
-                                           HealthCheck.function_scoped_fixture])
+# No example database and no derandomize: every run draws afresh (--hypothesis-seed=N
+# repeats one), so a property holds for every draw, not for one version's fixed examples;
+# inputs found failing once are kept as explicit @example.  deadline=None: ROS calls and
+# node set-up vary in time.
+EXAMPLES = 60
+NODE_EXAMPLES = 40                 # a fresh ROS node (own context) per example: ~10-70 ms
+SETTINGS = settings(max_examples=EXAMPLES, deadline=None, database=None,
+                    suppress_health_check=[HealthCheck.too_slow])
+NODE_SETTINGS = settings(SETTINGS, max_examples=NODE_EXAMPLES)
 NASTY = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True),
     st.sampled_from([0.0, -0.0, 5e-324, 1e-300, 1e-20, 1e300, -1e300, 1.7976931348623157e308,
@@ -233,21 +251,35 @@ def test_simulator_counts_every_command_and_stays_finite():
 
 
 # ------------------------------------------------------------ sim_node's handlers
-@pytest.fixture(scope='module')
-def lockstep_node():
-    rclpy = pytest.importorskip('rclpy')
+@contextmanager
+def fresh_node(factory):
+    """
+    Build a node in a context of its own and tear both down (one per hypothesis example).
+
+    Nothing is shared between examples, so an example cannot pass or fail because of what
+    an earlier one left in a node (a shared node made hypothesis report "flaky").
+    """
+    import rclpy
     from rclpy.context import Context
-    from rclpy.parameter import Parameter
-    from shaftbeam_ros.sim_node import SimNode
     from conftest import next_domain_id
     ctx = Context()
     rclpy.init(context=ctx, domain_id=next_domain_id())
-    node = SimNode(context=ctx, namespace='/prop', parameter_overrides=[
+    node = None
+    try:
+        node = factory(ctx)
+        yield node
+    finally:
+        if node is not None:
+            node.destroy_node()
+        ctx.try_shutdown()
+
+
+def _lockstep_node(ctx):
+    from rclpy.parameter import Parameter
+    from shaftbeam_ros.sim_node import SimNode
+    return SimNode(context=ctx, namespace='/prop', parameter_overrides=[
         Parameter('lockstep', value=True), Parameter('marker_rate_hz', value=0.0),
         Parameter('diagnostics_rate_hz', value=0.0)])
-    yield node
-    node.destroy_node()
-    ctx.try_shutdown()
 
 
 NAMES = st.lists(st.sampled_from(['motor', 'elbow', 'Motor', '', 'motor ', 'disk']),
@@ -255,53 +287,52 @@ NAMES = st.lists(st.sampled_from(['motor', 'elbow', 'Motor', '', 'motor ', 'disk
 ARR = st.lists(NASTY, max_size=4)
 
 
-@SETTINGS
+@NODE_SETTINGS
 @given(msgs=st.lists(st.tuples(NAMES, ARR, ARR), min_size=1, max_size=8),
        floats=st.lists(NASTY, max_size=4))
-def _joint_command_handler_classifies_every_message(lockstep_node, msgs, floats):
+def _joint_command_handler_classifies_every_message(msgs, floats):
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
-    node = lockstep_node
-    sim = node.sim
-    limit = sim.config.position_limit                  # position mode, clamp
-    before = dict(sim.command_counts), dict(node.node_counts)
-    want = {'accepted': 0, 'clamped': 0, 'out_of_range': 0, 'non_finite': 0,
-            'missing_motor': 0, 'missing_field': 0}
-    for names, pos, eff in msgs:
-        m = JointState(name=names, position=pos, effort=eff)
-        steps = sim.steps
-        node._on_joint_command(m)
-        if 'motor' not in names:
-            key, v = 'missing_motor', None
-        elif len(pos) <= names.index('motor'):
-            key, v = 'missing_field', None
-        else:
-            key, v = _expected(pos[names.index('motor')], limit)
-        want[key] += 1
-        want['accepted'] += key == 'clamped'
-        if v is not None:
-            assert sim.command == v
-            assert sim.steps == steps + sim.config.steps_per_period
-        else:
-            assert sim.steps == steps                  # lockstep: refused -> no time
-        assert np.isfinite(sim.y).all()
-    for f in floats:
-        node._on_motor_command(Float64(data=f))
-        key, v = _expected(f, limit)
-        want[key] += 1
-        want['accepted'] += key == 'clamped'
-    got = {k: sim.command_counts[k] - before[0][k] for k in before[0]}
-    got.update({k: node.node_counts[k] - before[1][k]
-                for k in ('missing_motor', 'missing_field')})
-    assert got == want
+    with fresh_node(_lockstep_node) as node:
+        sim = node.sim
+        limit = sim.config.position_limit                  # position mode, clamp
+        want = {'accepted': 0, 'clamped': 0, 'out_of_range': 0, 'non_finite': 0,
+                'missing_motor': 0, 'missing_field': 0}
+        for names, pos, eff in msgs:
+            m = JointState(name=names, position=pos, effort=eff)
+            steps = sim.steps
+            node._on_joint_command(m)
+            if 'motor' not in names:
+                key, v = 'missing_motor', None
+            elif len(pos) <= names.index('motor'):
+                key, v = 'missing_field', None
+            else:
+                key, v = _expected(pos[names.index('motor')], limit)
+            want[key] += 1
+            want['accepted'] += key == 'clamped'
+            if v is not None:
+                assert sim.command == v
+                assert sim.steps == steps + sim.config.steps_per_period
+            else:
+                assert sim.steps == steps                  # lockstep: refused -> no time
+            assert np.isfinite(sim.y).all()
+        for f in floats:
+            node._on_motor_command(Float64(data=f))
+            key, v = _expected(f, limit)
+            want[key] += 1
+            want['accepted'] += key == 'clamped'
+        got = dict(sim.command_counts)
+        got.update({k: node.node_counts[k] for k in ('missing_motor', 'missing_field')})
+        assert got == want
 
 
-def test_joint_command_handler_classifies_every_message(lockstep_node):
+def test_joint_command_handler_classifies_every_message():
+    pytest.importorskip('rclpy')
     _prop("random JointState (names from 'motor', 'Motor', '', 'elbow' ...; arrays of 0-4 "
-          'nasty floats) and Float64 into sim_node (60 draws)',
+          f'nasty floats) and Float64 into a fresh sim_node each ({NODE_EXAMPLES} draws)',
           'each classified as documented (accepted / clamped / missing_motor / '
           'missing_field / non_finite), counted once, state finite',
-          _joint_command_handler_classifies_every_message, lockstep_node)
+          _joint_command_handler_classifies_every_message)
 
 
 PARAM_VALUES = st.one_of(NASTY, st.integers(-10 ** 12, 10 ** 12), st.booleans(),
@@ -309,105 +340,302 @@ PARAM_VALUES = st.one_of(NASTY, st.integers(-10 ** 12, 10 ** 12), st.booleans(),
                          st.lists(st.floats(allow_nan=False), max_size=2))
 
 
-@SETTINGS
+@NODE_SETTINGS
 @given(changes=st.lists(st.tuples(st.sampled_from([p.name for p in presets.PARAMETERS]),
                                   PARAM_VALUES), min_size=1, max_size=3),
        atomic=st.booleans())
 @example(changes=[('mu_s', 1e-300)], atomic=False)
 @example(changes=[('K', 1e-20), ('mu_b', 0.2)], atomic=True)
-def _parameter_callback_never_raises_and_refusals_change_nothing(
-        lockstep_node, changes, atomic):
+def _parameter_callback_never_raises_and_refusals_change_nothing(changes, atomic):
     from rclpy.parameter import Parameter
-    node = lockstep_node
     params = []
     for name, v in changes:
         try:
             params.append(Parameter(name, value=v))
         except (TypeError, ValueError):
             assume(False)
-    values, config = dict(node.values), node.sim.config
-    if atomic:
-        results = [node.set_parameters_atomically(params)]
-    else:
-        results = node.set_parameters(params)
-    if not any(r.successful for r in results):
-        assert node.values == values or all(
-            (a == b) or (a != a and b != b) for a, b in zip(node.values.values(),
-                                                            values.values()))
-        assert node.sim.config == config
-    for r in results:
-        assert r.successful or r.reason
-    assert np.isfinite(node.sim.y).all()
+    with fresh_node(_lockstep_node) as node:
+        values, config = dict(node.values), node.sim.config
+        if atomic:
+            results = [node.set_parameters_atomically(params)]
+        else:
+            results = node.set_parameters(params)
+        if not any(r.successful for r in results):
+            assert node.values == values or all(
+                (a == b) or (a != a and b != b) for a, b in zip(node.values.values(),
+                                                                values.values()))
+            assert node.sim.config == config
+        for r in results:
+            assert r.successful or r.reason
+        assert np.isfinite(node.sim.y).all()
 
 
-def test_parameter_callback_never_raises_and_refusals_change_nothing(lockstep_node):
+def test_parameter_callback_never_raises_and_refusals_change_nothing():
+    pytest.importorskip('rclpy')
     _prop('random parameter changes (any name; NaN, inf, huge ints, bools, strings, '
-          'arrays), single and atomic (60 draws)',
+          f'arrays), single and atomic, into a fresh sim_node each ({NODE_EXAMPLES} draws)',
           'the callback never raises; a refusal has a reason and changes nothing',
-          _parameter_callback_never_raises_and_refusals_change_nothing, lockstep_node)
+          _parameter_callback_never_raises_and_refusals_change_nothing)
 
 
 # ------------------------------------------------------------------- controllers
-@pytest.fixture(scope='module')
-def shear_controller():
-    rclpy = pytest.importorskip('rclpy')
-    from rclpy.context import Context
-    from rclpy.parameter import Parameter
-    from shaftbeam_ros.shear_feedback_controller import ShearFeedbackController
-    from conftest import next_domain_id
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=next_domain_id())
-    node = ShearFeedbackController(context=ctx, namespace='/prop', parameter_overrides=[
-        Parameter('k_f', value=-0.05), Parameter('k_r', value=0.001),
-        Parameter('step_value', value=0.3)])
+# Law gains used below (SI); the nodes get the same as parameters.
+KF, KR, TF, KP, KD = -0.05, 0.001, 0.005, 4.0, 0.5
+BAD = st.one_of(st.sampled_from([8.98846567431158e305, math.inf, -math.inf, math.nan,
+                                 1e308, -1e308]),
+                st.floats(min_value=control.MAX_INPUT, exclude_min=True),
+                st.floats(max_value=-control.MAX_INPUT, exclude_max=True))
+SUBNORMALS = [5e-324, -5e-324, 2.2250738585072e-309]
+GOOD = st.one_of(st.floats(-1e3, 1e3), st.sampled_from([0.0, -0.0] + SUBNORMALS))
 
-    class Capture:
-        def __init__(self):
-            self.msgs = []
 
-        def publish(self, msg):
-            self.msgs.append(msg)
-    node._pub = Capture()
-    yield node
-    node.destroy_node()
-    ctx.try_shutdown()
+def _reference_commands(mode, samples):
+    """
+    Write the law out by hand over the valid samples: list of commands (None when refused).
+
+    A sample is refused when t is not finite or a used input is not finite or beyond
+    MAX_INPUT; z starts at the first accepted F and then follows
+    z += (1 - exp(-max(dt, 0) / T_f)) (F_prev - z); rate = (F - z) / T_f.
+    """
+    out, z, f_prev, t_prev = [], None, None, None
+    for t, f, target, rate_t, th, thd in samples:
+        used = (f, target) if mode == 'position' else (f, target, rate_t, th, thd)
+        ok = [math.isfinite(v) and abs(v) <= control.MAX_INPUT for v in used]
+        if not math.isfinite(t) or not all(ok):
+            out.append(None)
+            continue
+        if z is None:
+            z = f
+        else:
+            z += (1.0 - math.exp(-max(t - t_prev, 0.0) / TF)) * (f_prev - z)
+        f_prev, t_prev = f, t
+        fb = KF * f + KR * (f - z) / TF
+        out.append(target + fb if mode == 'position' else
+                   KP * (target - th) + KD * (rate_t - thd) + fb)
+    return out
+
+
+SAMPLE = st.tuples(st.floats(-0.01, 0.05), GOOD, st.floats(-2.0, 2.0), GOOD, GOOD, GOOD)
 
 
 @SETTINGS
-@given(inputs=st.lists(st.tuples(NAMES, ARR, ARR, NASTY, st.integers(0, 10 ** 6)),
-                       min_size=1, max_size=6))
-def _controller_handlers_never_publish_garbage_and_recover(shear_controller, inputs):
+@given(mode=st.sampled_from(['position', 'torque']),
+       steps=st.lists(st.tuples(SAMPLE, st.one_of(st.none(), st.tuples(
+           st.integers(0, 5), BAD))), min_size=1, max_size=25))
+@example(mode='position', steps=[((0.0, 0.0, 0.3, 0.0, 0.0, 0.0),
+                                  (1, 8.98846567431158e305)),
+                                 ((0.001, 0.0, 0.3, 0.0, 0.0, 0.0), None)])
+def _law_commands_equal_a_fresh_law_given_only_the_valid_samples(mode, steps):
+    gains = control.ShearGains(k_f=KF, k_r=KR, rate_filter=TF, k_p=KP, k_d=KD)
+    law, fresh = (control.ShearFeedbackLaw(gains, mode) for _ in range(2))
+    samples, t = [], 0.0
+    for (dt, *vals), bad in steps:
+        t += dt
+        s = [t, *vals]
+        if bad is not None:                          # one field (time included) made bad
+            i, v = bad
+            s[i] = v if i or not math.isfinite(v) else math.nan
+        samples.append(tuple(s))
+    ref = _reference_commands(mode, samples)
+    got = [law.update(*s) for s in samples]
+    same = [fresh.update(*s) for s, r in zip(samples, ref) if r is not None]
+    assert law.refused == sum(r is None for r in ref)
+    assert [g for g, r in zip(got, ref) if r is not None] == same      # bit for bit
+    for g, r in zip(got, ref):
+        if r is None:
+            assert math.isnan(g)
+        else:
+            assert math.isfinite(g)
+            assert g == pytest.approx(r, rel=1e-9, abs=1e-9 * (1.0 + abs(KR) / TF))
+
+
+def test_law_commands_equal_a_fresh_law_given_only_the_valid_samples():
+    _prop('random sample sequences (times back and forth, subnormals) with any field '
+          'made NaN, +/-inf, 8.99e305, +/-1e308 or beyond MAX_INPUT, both modes '
+          f'({EXAMPLES} draws)', 'bad samples refused and counted; the others give the '
+          'hand-written law, bit for bit what a fresh law given only them gives',
+          _law_commands_equal_a_fresh_law_given_only_the_valid_samples)
+
+
+#: name -> (module, class, parameters, used inputs: fields a bad value can go in)
+CONTROLLERS = {
+    'step_commander': ('step_commander', 'StepCommander', {'step_value': 0.3}, ()),
+    'pd_controller': ('pd_controller', 'PdController', {
+        'command_mode': 'torque', 'kp': KP, 'kd': KD, 'torque_limit': 50.0,
+        'step_value': 0.3}, ('motor_position', 'motor_velocity')),
+    'shear position (wrench)': ('shear_feedback_controller', 'ShearFeedbackController', {
+        'k_f': KF, 'k_r': KR, 'rate_filter': TF, 'step_value': 0.3}, ('wrench',)),
+    'shear torque (joint_states)': ('shear_feedback_controller', 'ShearFeedbackController', {
+        'command_mode': 'torque', 'kp': KP, 'kd': KD, 'k_f': KF, 'k_r': KR,
+        'rate_filter': TF, 'step_value': 0.3, 'shear_source': 'joint_states'},
+        ('motor_position', 'motor_velocity', 'beam_tip_effort')),
+}
+
+
+class Capture:
+    """Stands in for the joint_command publisher: keeps what would be published."""
+
+    def __init__(self):
+        self.msgs = []
+
+    def publish(self, msg):
+        self.msgs.append(msg)
+
+
+def _controller(kind, namespace='/prop'):
+    def build(ctx):
+        import importlib
+        from rclpy.parameter import Parameter
+        module, cls, params, _ = CONTROLLERS[kind]
+        node_class = getattr(importlib.import_module('shaftbeam_ros.' + module), cls)
+        node = node_class(context=ctx, namespace=namespace, parameter_overrides=[
+            Parameter(k, value=v) for k, v in params.items()])
+        node._pub = Capture()
+        return node
+    return build
+
+
+def _send(node, sec, names, pos, vel, eff, fy, nanosec=0):
     from geometry_msgs.msg import WrenchStamped
     from sensor_msgs.msg import JointState
-    node = shear_controller
-    for names, pos, vel, fy, t_ms in inputs:
-        s = JointState(name=names, position=pos, velocity=vel)
-        s.header.stamp.sec, s.header.stamp.nanosec = divmod(t_ms * 1_000_000, 10 ** 9)
-        w = WrenchStamped()
-        w.header.stamp = s.header.stamp
-        w.wrench.force.y = fy
-        node._on_state(s)
-        node._on_wrench(w)
-    for m in node._pub.msgs:
-        assert all(math.isfinite(v) for v in (*m.position, *m.effort))
-    # a valid state + wrench pair afterwards gives a finite command at once
-    n = len(node._pub.msgs)
-    s = JointState(name=['motor', 'disk', 'shaft_twist', 'beam_tip'], position=[0.0] * 4,
-                   velocity=[0.0] * 4, effort=[0.0] * 4)
-    s.header.stamp.sec = 2000 + len(node._pub.msgs)
+    s = JointState(name=names, position=pos, velocity=vel, effort=eff)
+    s.header.stamp.sec, s.header.stamp.nanosec = sec, nanosec
     w = WrenchStamped()
     w.header.stamp = s.header.stamp
+    w.wrench.force.y = fy
     node._on_state(s)
-    node._on_wrench(w)
-    assert len(node._pub.msgs) == n + 1, 'no command for a valid input (poisoned state?)'
-    assert math.isfinite(node._pub.msgs[-1].position[0])
+    if node.needs_wrench:                   # only then does it subscribe to the wrench
+        node._on_wrench(w)
 
 
-def test_controller_handlers_never_publish_garbage_and_recover(shear_controller):
-    _prop('random joint_states / beam_root_wrench (NaN, inf, missing names, short arrays) '
-          'into shear_feedback_controller (60 draws)',
-          'no exception, never a non-finite command, a valid input gets a command at once',
-          _controller_handlers_never_publish_garbage_and_recover, shear_controller)
+def _valid(node, sec, theta, vel, f, nanosec=0):
+    """Send a complete valid state (and wrench) with motor (theta, vel) and shear f."""
+    _send(node, sec, ['motor', 'disk', 'shaft_twist', 'beam_tip'], [theta, theta, 0.0, 0.0],
+          [vel, vel, 0.0, 0.0], [0.0, 0.0, 0.0, f], f, nanosec)
+
+
+def _static_command(kind, theta, vel, f):
+    """Return the closed-form command with the shear filter at rest (rate 0), target 0.3."""
+    if kind == 'step_commander':
+        return 0.3
+    pd = KP * (0.3 - theta) + KD * (0.0 - vel)
+    if kind == 'pd_controller':
+        return min(max(pd, -50.0), 50.0)
+    return (0.3 if 'position' in kind else pd) + KF * f
+
+
+def _value(msg, kind):
+    assert list(msg.name) == ['motor']
+    torque = kind != 'step_commander' and 'position' not in kind
+    assert len(msg.effort if torque else msg.position) == 1
+    assert len(msg.position if torque else msg.effort) == 0
+    return (msg.effort if torque else msg.position)[0]
+
+
+@NODE_SETTINGS
+@given(kind=st.sampled_from(sorted(CONTROLLERS)),
+       inputs=st.lists(st.tuples(NAMES, ARR, ARR, ARR, NASTY, st.integers(0, 10 ** 6)),
+                       min_size=1, max_size=6),
+       theta=GOOD, vel=GOOD, f=GOOD)
+@example(kind='shear position (wrench)', inputs=[([], [], [], [], 8.98846567431158e305, 0)],
+         theta=0.0, vel=0.0, f=0.0)                 # found by hypothesis: poisoned the filter
+@example(kind='shear torque (joint_states)',
+         inputs=[(['motor'], [0.0], [0.0], [8.98846567431158e305], 0.0, 0)],
+         theta=0.0, vel=0.0, f=0.0)
+@example(kind='pd_controller', inputs=[(['elbow'], [1.0], [1.0], [], 0.0, 0)],
+         theta=0.1, vel=0.2, f=0.0)                 # no motor: was a torque for 0 rad
+def _controller_handlers_never_publish_garbage_and_recover(kind, inputs, theta, vel, f):
+    with fresh_node(_controller(kind)) as node:
+        for names, pos, vel_, eff, fy, t_ms in inputs:
+            sec, ms = divmod(t_ms, 1000)
+            _send(node, sec, names, pos, vel_, eff, fy, ms * 1_000_000)
+        for m in node._pub.msgs:
+            assert math.isfinite(_value(m, kind))
+        # a valid pair afterwards gets exactly one finite command at once (the shear law
+        # has memory: its rate term depends on what was accepted before, so only finite)
+        n = len(node._pub.msgs)
+        _valid(node, 2000, theta, vel, f)
+        assert len(node._pub.msgs) == n + 1, 'no command for a valid input (poisoned state?)'
+        first = _value(node._pub.msgs[-1], kind)
+        assert math.isfinite(first)
+        if 'shear' not in kind:                   # memoryless: the closed form at once
+            assert first == pytest.approx(_static_command(kind, theta, vel, f), rel=1e-12)
+        # 10 s later, same inputs: dt / T_f = 2000, exp(-2000) = 0, so the filter holds
+        # exactly the last shear and every controller gives its closed form
+        _valid(node, 2010, theta, vel, f)
+        assert len(node._pub.msgs) == n + 2
+        assert _value(node._pub.msgs[-1], kind) == pytest.approx(
+            _static_command(kind, theta, vel, f), rel=1e-12, abs=1e-300)
+
+
+def test_controller_handlers_never_publish_garbage_and_recover():
+    pytest.importorskip('rclpy')
+    _prop('random joint_states / beam_root_wrench (NaN, inf, 8.99e305, missing names, short '
+          'arrays) into a fresh step_commander, pd_controller or shear_feedback_controller '
+          f'(position / wrench, torque / joint_states) each ({NODE_EXAMPLES} draws)',
+          'no exception, never a non-finite command, a valid input gets one command at '
+          'once, the closed form at once (memoryless) or after 10 s (shear filter)',
+          _controller_handlers_never_publish_garbage_and_recover)
+
+
+FIELD_BAD = st.one_of(BAD, st.just('missing'))
+
+
+@NODE_SETTINGS
+@given(kind=st.sampled_from(sorted(CONTROLLERS)),
+       events=st.lists(st.tuples(st.integers(1, 20), GOOD, GOOD, GOOD,
+                                 st.one_of(st.none(), st.tuples(st.integers(0, 2),
+                                                                FIELD_BAD))),
+                       min_size=1, max_size=12))
+@example(kind='shear position (wrench)',
+         events=[(1, 0.0, 0.0, 2.0, None), (1, 0.0, 0.0, 0.0, (0, 8.98846567431158e305)),
+                 (1, 0.0, 0.0, 0.0, None)])
+def _controller_commands_equal_a_fresh_controller_given_only_the_valid_samples(kind, events):
+    used = CONTROLLERS[kind][3]
+    with fresh_node(_controller(kind)) as node, \
+            fresh_node(_controller(kind, '/prop_fresh')) as fresh:
+        ms, bad_stamps = 0, []
+        for dms, theta, vel, f, bad in events:
+            ms += dms                                # stamps strictly increasing, unique
+            sec, nsec = 3000 + ms // 1000, (ms % 1000) * 1_000_000
+            if bad is None or not used:
+                _valid(node, sec, theta, vel, f, nsec)
+                _valid(fresh, sec, theta, vel, f, nsec)
+                continue
+            field, v = used[bad[0] % len(used)], bad[1]
+            names = ['motor', 'disk', 'shaft_twist', 'beam_tip']
+            pos, vels, eff = [theta, theta, 0.0, 0.0], [vel, vel, 0.0, 0.0], [0.0, 0.0, 0.0, f]
+            arrays = {'motor_position': pos, 'motor_velocity': vels, 'beam_tip_effort': eff}
+            fy = f
+            if field == 'wrench':
+                fy = math.nan if v == 'missing' else v
+            elif v == 'missing':                     # the entry or the whole field absent
+                if field == 'beam_tip_effort':
+                    names, eff = names[:3], eff[:3]
+                else:
+                    arrays[field].clear()
+            else:
+                arrays[field][3 if field == 'beam_tip_effort' else 0] = v
+            _send(node, sec, names, pos, vels, eff, fy, nsec)
+            bad_stamps.append((sec, nsec))
+        got = [((m.header.stamp.sec, m.header.stamp.nanosec), _value(m, kind))
+               for m in node._pub.msgs]
+        want = [((m.header.stamp.sec, m.header.stamp.nanosec), _value(m, kind))
+                for m in fresh._pub.msgs]
+        assert got == want                            # bit for bit, same stamps
+        assert not set(bad_stamps) & {s for s, _ in got}
+        assert node.refused == len(bad_stamps)
+        assert len(got) == len(events) - len(bad_stamps)
+
+
+def test_controller_commands_equal_a_fresh_controller_given_only_the_valid_samples():
+    pytest.importorskip('rclpy')
+    _prop('random valid joint_states / wrench pairs, some with a used input made NaN, '
+          '+/-inf, 8.99e305, beyond MAX_INPUT or missing, into each controller '
+          f'({NODE_EXAMPLES} draws, two fresh nodes each)', 'bad pairs get no command and '
+          'are counted once; the commands are bit for bit those of a fresh controller '
+          'given only the valid pairs',
+          _controller_commands_equal_a_fresh_controller_given_only_the_valid_samples)
 
 
 # ----------------------------------------------------------------------- readers
@@ -424,16 +652,17 @@ KEYS = st.one_of(st.sampled_from([p.name for p in presets.PARAMETERS]), st.text(
     st.text(max_size=300),
     st.dictionaries(KEYS, YAML_VALUES, max_size=6).map(
         lambda d: yaml.safe_dump({'sim_node': {'ros__parameters': d}}))))
-def _preset_reader_only_raises_its_error(folder, doc):
-    path = folder / 'p.yaml'
-    if isinstance(doc, bytes):
-        path.write_bytes(doc)
-    else:
-        path.write_text(doc, encoding='utf-8', errors='surrogatepass')
-    try:
-        presets.load_file(path)
-    except presets.PresetError as exc:
-        assert str(exc)
+def _preset_reader_only_raises_its_error(doc):
+    with tempfile.TemporaryDirectory(prefix='prop_preset_') as folder:   # fresh per example
+        path = pathlib.Path(folder) / 'p.yaml'
+        if isinstance(doc, bytes):
+            path.write_bytes(doc)
+        else:
+            path.write_text(doc, encoding='utf-8', errors='surrogatepass')
+        try:
+            presets.load_file(path)
+        except presets.PresetError as exc:
+            assert str(exc)
 
 
 @SETTINGS
@@ -450,23 +679,28 @@ def _scenario_reader_only_raises_value_error(doc):
 
 
 @SETTINGS
-@given(data=YAML_VALUES, t=st.floats(0.0, 1e4))
+@given(data=YAML_VALUES, t=st.one_of(st.floats(0.0, 1e4), NASTY))
 def _sequence_reader_valid_or_value_error_and_finite(data, t):
     try:
         traj = trajectory.Trajectory.from_mapping(data)
     except ValueError:
         return
+    if math.isnan(t):
+        with pytest.raises(ValueError):
+            traj.evaluate(t)
+        return
     v, r = traj.evaluate(t)
     assert math.isfinite(v) and math.isfinite(r)
 
 
-def test_readers_only_raise_their_own_error(tmp_path):
-    _prop('random bytes, text and YAML documents as presets (60 draws)',
+def test_readers_only_raise_their_own_error():
+    _prop(f'random bytes, text and YAML documents as presets ({EXAMPLES} draws)',
           'valid, or refused with PresetError (a message naming file / key), never another '
-          'exception', _preset_reader_only_raises_its_error, tmp_path)
-    _prop('random text and YAML mappings as scenarios (60 draws)',
+          'exception', _preset_reader_only_raises_its_error)
+    _prop(f'random text and YAML mappings as scenarios ({EXAMPLES} draws)',
           'valid, or refused with ValueError / OSError (a message)',
           _scenario_reader_only_raises_value_error)
-    _prop('random YAML values as command sequences (60 draws)',
-          'valid with a finite value and rate at every time, or refused with ValueError',
+    _prop(f'random YAML values as command sequences, at any time ({EXAMPLES} draws)',
+          'valid with a finite value and rate at every time (ValueError for a NaN time), '
+          'or refused with ValueError',
           _sequence_reader_valid_or_value_error_and_finite)
