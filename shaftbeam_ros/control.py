@@ -111,8 +111,8 @@ class ShearFeedbackLaw:
 
     The rate filter is the dirty derivative z' = (F - z) / T_f, stepped exactly over the
     time since the last accepted sample with that sample's F held: z <- e z + (1 - e) F_prev,
-    e = exp(-dt / T_f) (dt < 0, a stamp going back, counts as 0: z is held).  z starts at
-    the first accepted F, so the first rate is 0.
+    e = exp(-dt / T_f) (dt < 0, a stamp going back, counts as 0: z is held, and that stamp
+    becomes the last time).  z starts at the first accepted F, so the first rate is 0.
 
     Bad samples are refused and leave the state as it was.  A sample is refused (NaN
     returned, :attr:`refused` incremented, filter, last time and last input untouched) when
