@@ -59,6 +59,8 @@ TOPICS = ('joint_states', 'beam_root_wrench', 'clock', 'diagnostics', 'beam_mark
 _PR_SET_TIMERSLACK = 29
 GIL_SWITCH_INTERVAL = 2e-4       # [s]
 MAX_WARNED_NAMES = 16            # unknown joint names warned about (then silently ignored)
+MAX_TAKES = 16                   # commands taken per topic and control period, at most
+FALLBACK_MAX_BYTES = 32768       # commands the fast reader declines go to rclpy up to this size
 SERVICE_QUEUE_DEPTH = 1000       # requests a service can hold (a burst must not be dropped)
 
 
@@ -132,14 +134,16 @@ class SimNode(Node):
         v = self.values
         self.publish_counts = dict.fromkeys(TOPICS, 0)
         self.node_counts = {'missing_motor': 0, 'missing_field': 0, 'while_paused': 0,
-                            'malformed': 0}
+                            'malformed': 0, 'too_large': 0, 'superseded': 0}
         self._lockstep = v['lockstep']
         self._paused = False
         self._rtf = v['realtime_factor']
         self._publish_clock = v['publish_clock'] or self._lockstep or self._rtf != 1.0
         self._max_catchup = v['max_catchup_steps']
         self._latest = None                       # accepted command waiting for its period
-        self._warned_names = set()
+        self._warned_names = set()                # unknown joint names warned about
+        self._warned_keys = set()                 # other warn-once messages given
+        self._names_capped = False                # MAX_WARNED_NAMES reached
         self._resync = True
         self._stats_lock = threading.Lock()
         self._wake_periods, self._wake_late = [], []
@@ -236,19 +240,37 @@ class SimNode(Node):
             return ()
         for sub, _ in subs:
             held.remove(sub)
-        # at most 2 x depth + 1 takes per call: a flood cannot keep the loop there
-        return tuple((sub, handler, 2 * sub.qos_profile.depth + 1) for sub, handler in subs)
+        # at most depth + 1 (<= MAX_TAKES + 1) takes per call: a flood cannot keep the loop
+        # there, and a keep-last queue of depth holds no more than that when the call starts
+        return tuple((sub, handler, min(sub.qos_profile.depth, MAX_TAKES) + 1)
+                     for sub, handler in subs)
 
     def _drain_commands(self):
-        """Handle the commands that arrived since the last call, oldest first (polled mode)."""
-        for sub, handler, limit in self._polled:
-            with self._take_lock:
+        """
+        Take the commands that arrived since the last call; act on the newest (polled mode).
+
+        Only the newest command matters at the next deadline, so only the newest one taken
+        (by receive time, across both topics) is read; the others are counted
+        ``superseded`` unread.  The cost per call is bounded whatever the commands' size or
+        number: at most ``limit`` takes per topic and one reading.
+        """
+        newest, newest_t, taken = None, 0, 0
+        with self._take_lock:
+            for sub, handler, limit in self._polled:
                 for _ in range(limit):
                     with sub.handle:
                         got = sub.handle.take_message(sub.msg_type, sub.raw)
                     if got is None:
                         break
-                    handler(got[0])
+                    taken += 1
+                    info = got[1] if isinstance(got[1], dict) else {}
+                    t = info.get('received_timestamp') or 0
+                    if newest is None or t >= newest_t:
+                        newest, newest_t = (handler, got[0]), t
+            if taken > 1:
+                self.node_counts['superseded'] += taken - 1
+            if newest is not None:
+                newest[0](newest[1])
 
     def destroy_node(self):
         """Stop the loop thread, restore the GIL switch interval, destroy the node."""
@@ -311,6 +333,17 @@ class SimNode(Node):
     # ----------------------------------------------------------------- commands
     def _decode(self, data, msg_type):
         """Deserialise raw bytes with rclpy (the fallback of the fast readers); None if bad."""
+        data = cdr.strip_padding(data)    # rclpy ignores the padding count: only its bytes
+        if len(data) > FALLBACK_MAX_BYTES:
+            # rclpy's cost grows with the entries (~0.1 us each): not in the loop thread
+            self.node_counts['too_large'] += 1
+            self._warn_once('too-large', f'{msg_type.__name__} command of {len(data)} bytes '
+                                         'that the fast reader cannot read (more than '
+                                         f'{cdr.MAX_ITEMS} entries, not little-endian '
+                                         'XCDR1, ...) and longer than '
+                                         f'{FALLBACK_MAX_BYTES} bytes: ignored; further '
+                                         'ones counted in diagnostics')
+            return None
         try:
             return deserialize_message(data, msg_type)
         except Exception:           # noqa: B902 - rclpy raises plain exceptions on bad CDR
@@ -320,74 +353,72 @@ class SimNode(Node):
                                          'counted in diagnostics')
             return None
 
-    def _from_wire(self, msg, fast_read, msg_type):
-        """
-        Read a command: (fast reader's result, None) or (None, message object).
-
-        ``msg`` is CDR bytes (raw subscription) or already a message object; bytes the fast
-        reader declines go to rclpy; (None, None) if neither can read them.
-        """
-        if not isinstance(msg, (bytes, bytearray)):
-            return None, msg
-        fast = fast_read(msg)
-        if fast is not None:
-            return fast, None
-        return None, self._decode(msg, msg_type)
-
     def _on_joint_command(self, msg):
         """Take a joint_command: CDR bytes from the raw subscription, or a JointState."""
-        parsed, msg = self._from_wire(msg, cdr.read_joint_state, JointState)
-        if parsed is not None:
-            names, position, _, effort = parsed
-        elif msg is None:
-            return
-        else:
-            names, position, effort = list(msg.name), msg.position, msg.effort
-        try:
-            i = names.index('motor')
-        except ValueError:
+        cmd = None
+        if isinstance(msg, (bytes, bytearray)):
+            cmd = cdr.read_joint_command(msg)
+            if cmd is None:
+                msg = self._decode(msg, JointState)
+                if msg is None:
+                    return
+        if cmd is None:
+            cmd = cdr.joint_command_from(msg.name, msg.position, msg.effort)
+        if cmd.motor < 0:
             self.node_counts['missing_motor'] += 1
+            more = f' and {cmd.count - len(cmd.names)} more' if cmd.count > len(cmd.names) \
+                else ''
             self._warn_once('no-motor', f"joint_command without an entry named 'motor' "
-                                        f'(names {names}): ignored')
+                                        f'(names {list(cmd.names)}{more}): ignored')
             return
-        for other in names:
-            if other != 'motor' and other not in self._warned_names:
-                self._warn_unknown_name(other)
-        field = 'position' if self.sim.config.command_mode == 'position' else 'effort'
-        arr = position if field == 'position' else effort
-        if len(arr) <= i:
+        if not self._names_capped:
+            for other in cmd.names:
+                if other != 'motor':
+                    self._warn_unknown_name(other)
+        mode = self.sim.config.command_mode
+        field = 'position' if mode == 'position' else 'effort'
+        value = cmd.position if field == 'position' else cmd.effort
+        if value is None:
             self.node_counts['missing_field'] += 1
             self._warn_once('field-' + field, f"joint_command has no {field} for 'motor' "
-                                              f'({self.sim.config.command_mode} mode): '
-                                              'ignored')
+                                              f'({mode} mode): ignored')
             return
-        self._command(arr[i])
+        self._command(value)
 
     def _on_motor_command(self, msg):
         """Take a motor_command: CDR bytes from the raw subscription, or a Float64."""
-        value, msg = self._from_wire(msg, cdr.read_float64, Float64)
-        if value is None:
-            if msg is None:
-                return
+        if isinstance(msg, (bytes, bytearray)):
+            value = cdr.read_float64(msg)
+            if value is None:
+                msg = self._decode(msg, Float64)
+                if msg is None:
+                    return
+                value = msg.data
+        else:
             value = msg.data
         self._command(value)
 
     def _warn_unknown_name(self, name):
-        """Warn once per unknown joint name, for the first MAX_WARNED_NAMES names only."""
-        n = len(self._warned_names)
-        if n > MAX_WARNED_NAMES:
-            return                     # a controller inventing names cannot grow memory/log
-        self._warned_names.add(name)
-        if n == MAX_WARNED_NAMES:
+        """
+        Warn once per unknown joint name, for the first MAX_WARNED_NAMES names only.
+
+        Its own set (the warn-once keys do not take its places); the name after the last
+        one warned gets one line saying that further names are not warned.
+        """
+        if name in self._warned_names or self._names_capped:
+            return
+        if len(self._warned_names) == MAX_WARNED_NAMES:
+            self._names_capped = True  # a controller inventing names cannot grow memory/log
             self.get_logger().warning(f'{MAX_WARNED_NAMES} different unknown joint_command '
-                                      'names: further ones are ignored silently')
-        else:
-            self.get_logger().warning(f'joint_command entry {name[:80]!r} ignored (only '
-                                      "'motor' is commanded)")
+                                      'names warned about: further names not warned')
+            return
+        self._warned_names.add(name)
+        self.get_logger().warning(f'joint_command entry {name[:80]!r} ignored (only '
+                                  "'motor' is commanded)")
 
     def _warn_once(self, key, text):
-        if key not in self._warned_names:
-            self._warned_names.add(key)
+        if key not in self._warned_keys:
+            self._warned_keys.add(key)
             self.get_logger().warning(text)
 
     def _command(self, value):
@@ -626,6 +657,8 @@ class SimNode(Node):
             'rejected_missing_motor': str(self.node_counts['missing_motor']),
             'rejected_missing_field': str(self.node_counts['missing_field']),
             'rejected_malformed': str(self.node_counts['malformed']),
+            'rejected_too_large': str(self.node_counts['too_large']),
+            'commands_superseded': str(self.node_counts['superseded']),
             'commands_while_paused': str(self.node_counts['while_paused']),
             'torque_limit_exceeded': str(tle), 'current_limited_steps': str(ilim),
             'reconfigurations': str(reconf),

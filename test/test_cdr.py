@@ -440,3 +440,183 @@ def test_writers_refuse_nul_in_strings(names, frame_id):
         cdr.JointStateWriter(names, frame_id)
     with pytest.raises(ValueError, match='NUL'):
         cdr.WrenchStampedWriter(frame_id or 'a\x00')
+
+
+# ------------------------------------------------------------------- padding count
+def _same_command(a, b):
+    """Return whether two JointCommand readings are identical (floats bit for bit)."""
+    if a is None or b is None:
+        return False
+    return a[:3] == b[:3] and all(
+        (x is None and y is None) or (x is not None and y is not None and _bits([x]) == _bits([y]))
+        for x, y in zip(a[3:], b[3:]))
+
+
+def _padded(data, pad, fill=b'\xee'):
+    """Return ``data`` with ``pad`` bytes appended and announced in the options."""
+    return data[:3] + bytes([data[3] | pad]) + data[4:] + fill * pad
+
+
+@pytest.mark.parametrize('pad', [0, 1, 2, 3])
+@pytest.mark.parametrize('value', [1.5, -0.0, 5e-324, float('inf')])
+def test_float64_with_valid_padding_matches_rclpy(pad, value):
+    data = _padded(cdr.pack_float64(value), pad)
+    ref = deserialize_message(data, Float64).data      # rclpy: the padding is not data
+    assert _bits([cdr.read_float64(data)]) == _bits([ref]) == _bits([value])
+    assert deserialize_message(cdr.strip_padding(data), Float64).data == ref
+    assert len(cdr.strip_padding(data)) == 12
+
+
+def test_float64_that_only_padding_completes_is_refused():
+    """10 bytes of Float64 padded to 12 (padding count 2): malformed, not 1.09e-311."""
+    data = b'\x00\x01\x00\x02' + b'\x01' * 6 + b'\x00\x00'
+    assert len(data) == 12
+    assert cdr.read_float64(data) is None
+    assert cdr.read_joint_state_stamp(data) is None
+    with pytest.raises(Exception):      # noqa: B017 - the reference refuses the 10 bytes
+        deserialize_message(cdr.strip_padding(data), Float64)
+    for pad in (1, 3):                  # any padding count that cuts into the double
+        cut = b'\x00\x01\x00' + bytes([pad]) + struct.pack('<d', 1.5)
+        assert cdr.read_float64(cut) is None
+        with pytest.raises(Exception):  # noqa: B017
+            deserialize_message(cdr.strip_padding(cut), Float64)
+
+
+def test_strip_padding_short_and_unpadded_inputs():
+    for data in (b'', b'\x00', b'\x00\x01\x00', b'\x00\x01\x00\x00', cdr.pack_float64(2.0)):
+        assert cdr.strip_padding(data) == data
+    assert cdr.strip_padding(b'\x00\x01\x00\x03') == b'\x00'
+
+
+@_settings(150)
+@given(msg=joint_states(max_names=6, max_len=6), pad=st.integers(1, 3),
+       fill=st.sampled_from([b'\x00', b'\xff', b'\x07']))
+@example(msg=_joint_state(['motor'], '', 1, 2, [0.5]), pad=2, fill=b'\xff')
+def test_joint_state_readers_with_valid_padding_match_rclpy(msg, pad, fill):
+    data = _padded(serialize_message(msg), pad, fill)
+    ref = _rclpy_read(cdr.strip_padding(data))
+    assert _same(ref, _fields(msg))
+    assert _same(cdr.read_joint_state(data), ref)
+    assert _same_command(cdr.read_joint_command(data),
+                         cdr.joint_command_from(ref[0], ref[1], ref[3]))
+    assert cdr.read_joint_state_stamp(data) == (msg.header.stamp.sec, msg.header.stamp.nanosec)
+    off, n = cdr.position_offset(data)
+    assert data[off:off + 8 * n] == _bits(msg.position)
+
+
+@_settings(60)
+@given(msg=joint_states(max_names=4, max_len=4), pad=st.integers(1, 3))
+@example(msg=_joint_state(['motor'], '', 0, 0, [0.5]), pad=1)
+def test_joint_state_that_only_padding_completes_is_refused(msg, pad):
+    """The last bytes of the message announced as padding: every reader refuses it."""
+    data = serialize_message(msg)
+    end = next(k for k in range(len(data) + 1) if _rclpy_read(data[:k]) is not None)
+    # as long as the message, but its last ``pad`` bytes replaced by announced padding
+    cut = data[:3] + bytes([pad]) + data[4:end - pad] + b'\x00' * pad
+    assert _rclpy_read(cut) is not None or end - pad < 4    # rclpy alone reads the zeros
+    assert _rclpy_read(cdr.strip_padding(cut)) is None          # the reference agrees
+    assert cdr.read_joint_state(cut) is None
+    assert cdr.read_joint_command(cut) is None
+
+
+# ------------------------------------------------------------------ read_joint_command
+MANY = st.lists(st.one_of(st.sampled_from(['motor', 'motorx', 'moto', 'xmotor', 'Motor',
+                                           'é', 'j', 'abcd', 'abcdefgh', '関節']),
+                          TEXT.filter(bool)),
+                min_size=65, max_size=300)
+
+
+def _command_ref(data):
+    """Return rclpy's reading of JointState bytes as a JointCommand, or None."""
+    ref = _rclpy_read(cdr.strip_padding(data))
+    return None if ref is None else cdr.joint_command_from(ref[0], ref[1], ref[3])
+
+
+@_settings(200)
+@given(names=MANY, data=st.data())
+def test_read_joint_command_many_names_matches_rclpy(names, data):
+    """Above 64 names (the numpy walk): exactly rclpy's reading, never declined here."""
+    n = len(names)
+    position = data.draw(st.lists(FLOATS, max_size=n + 2))
+    effort = data.draw(st.lists(FLOATS, max_size=n + 2))
+    msg = _joint_state(names, data.draw(NAMES), 3, 4, position, [], effort)
+    raw = serialize_message(msg)
+    got = cdr.read_joint_command(raw)
+    assert got is not None                   # non-empty names without NUL: the fast path
+    assert _same_command(got, cdr.joint_command_from(names, position, effort))
+    assert _same_command(got, _command_ref(raw))
+
+
+@pytest.mark.parametrize('where', [0, 1, 2047, 4095, None])
+def test_read_joint_command_4096_names(where):
+    names = [f'j{i}' for i in range(cdr.MAX_ITEMS)]
+    if where is not None:
+        names[where] = 'motor'
+    position = [float(i) for i in range(cdr.MAX_ITEMS)]
+    raw = serialize_message(_joint_state(names, 'base', 1, 2, position, [], [0.5]))
+    got = cdr.read_joint_command(raw)
+    assert got == _command_ref(raw)
+    assert got.motor == (-1 if where is None else where) and got.count == cdr.MAX_ITEMS
+    assert got.position == (None if where is None else float(where))
+    assert got.names == tuple(names[:cdr.NAMES_SHOWN])
+    too_many = serialize_message(_joint_state(names + ['x'], '', 0, 0, position))
+    assert cdr.read_joint_command(too_many) is None         # MAX_ITEMS + 1: declined
+
+
+@pytest.mark.parametrize('names', [
+    pytest.param(['a'] * 70 + [''] + ['motor'], id='an-empty-name'),
+    pytest.param(['a'] * 70 + ['\xff\xfe'] + ['motor'], id='non-ascii'),
+])
+def test_read_joint_command_declines_or_matches(names):
+    raw = serialize_message(_joint_state(names, '', 0, 0, [0.1] * len(names)))
+    got = cdr.read_joint_command(raw)
+    assert got is None or _same_command(got, _command_ref(raw))
+
+
+def test_read_joint_command_embedded_nul_and_bad_utf8_among_many():
+    names = ['abc'] * 80 + ['motorx']
+    raw = bytearray(serialize_message(_joint_state(names, '', 0, 0, [0.25] * 81)))
+    i = raw.index(b'motorx\x00')
+    nul = bytes(raw)
+    nul = nul[:i + 5] + b'\x00' + nul[i + 6:]               # 'motor\0\0': rclpy's 'motor'
+    assert _command_ref(nul).motor == 80
+    assert cdr.read_joint_command(nul) is None              # left to rclpy
+    bad = bytes(raw[:i]) + b'\xc0\x80' + bytes(raw[i + 2:])  # overlong UTF-8 in a name
+    assert cdr.read_joint_command(bad) is None
+
+
+@_settings(1500)
+@given(names=st.lists(st.sampled_from(['motor', 'ab', 'abc', 'abcdefg', 'é']),
+                      min_size=65, max_size=90), data=st.data())
+def test_read_joint_command_mutated_many_names_differential(names, data):
+    """Flip bytes / cut a many-name message: None or exactly what rclpy reads."""
+    raw = bytearray(serialize_message(_joint_state(names, 'f', 0, 0,
+                                                   [0.5] * len(names), [], [1.5])))
+    flips = data.draw(st.lists(st.tuples(st.integers(0, len(raw) - 1),
+                                         st.sampled_from([0, 1, 2, 3, 5, 6, 0x6d, 0x80, 0xff])
+                                         | st.integers(0, 255)),
+                               min_size=1, max_size=3))
+    for i, byte in flips:
+        raw[i] = byte
+    cut = data.draw(st.integers(0, len(raw)))
+    for sample in (bytes(raw), bytes(raw[:cut])):
+        got = cdr.read_joint_command(sample)
+        if got is not None:
+            ref = _command_ref(sample)
+            assert ref is not None, f'read bytes rclpy refuses: {sample.hex()}'
+            assert _same_command(got, ref)
+
+
+@_settings(40)
+@given(msg=joint_states(max_names=3, max_len=3))
+def test_read_joint_command_every_strict_prefix_of_many_names(msg):
+    msg.name = list(msg.name) + [f'n{i}' for i in range(70)] + ['motor']
+    msg.position = [0.5] * len(msg.name)
+    data = serialize_message(msg)
+    end = next(k for k in range(len(data) + 1) if _rclpy_read(data[:k]) is not None)
+    for k in range(0, len(data) + 1, 3):
+        got = cdr.read_joint_command(data[:k])
+        if k < end:
+            assert got is None, k
+        else:
+            assert got == _command_ref(data)

@@ -43,8 +43,10 @@ SIM = 'shaftbeam_ros.sim_node'
 NAMES = ['motor', 'disk', 'shaft_twist', 'beam_tip']
 TWO_PI = 2.0 * math.pi
 REJECT_KEYS = ('rejected_out_of_range', 'rejected_non_finite', 'rejected_missing_motor',
-               'rejected_missing_field', 'rejected_malformed')
-KEYS = ('commands_accepted',) + REJECT_KEYS
+               'rejected_missing_field', 'rejected_malformed', 'rejected_too_large')
+# every command taken has exactly one of these outcomes (superseded: taken, not read, as a
+# newer one arrived in the same control period: real time only)
+KEYS = ('commands_accepted', 'commands_superseded') + REJECT_KEYS
 LOCKSTEP = ['-p', 'lockstep:=true', '-p', 'marker_rate_hz:=0.0', '-p',
             'diagnostics_rate_hz:=50.0', '-p', 'command_qos_depth:=1000', '-p',
             'state_qos_depth:=1000', '-p', 'lockstep_kick_period:=0.0']
@@ -228,10 +230,16 @@ def test_bad_commands_position_mode_every_one_accounted(ros_domain):
             rig.seen += 300
             kv = diag_values(rig.diag_after(rig.seen))
             err = sim.output()[1].splitlines()
-            warned = sum('ignored (only' in ln or 'ignored silently' in ln for ln in err)
-            row.outcome = (f"all accepted ({kv['commands_accepted']} so far); {warned} "
-                           'warning lines in all for the 1300 distinct unknown names sent')
-            assert warned <= 25, f'{warned} warning lines: the log (and memory) grow per name'
+            named = [ln for ln in err if "ignored (only 'motor'" in ln]
+            capped = [ln for ln in err if 'further names not warned' in ln]
+            row.outcome = (f"all accepted ({kv['commands_accepted']} so far); {len(named)} "
+                           f'names warned, {len(capped)} "further names not warned" line, for '
+                           'the 1300+ distinct unknown names sent')
+            # the names before the junk ('elbow' of an accepted command, then j0 ...): the
+            # warn-once keys (malformed, no-motor, ...) must not take their places
+            assert len(named) == 16, named
+            assert len(set(named)) == 16 and len(capped) == 1, capped
+            assert "'elbow'" in named[0] and "'j0'" in named[1] and "'j14'" in named[-1]
         assert sim.alive(), sim.describe()
     assert sim.returncode == 0, sim.describe()
 
@@ -334,7 +342,9 @@ def test_flood_and_two_controllers_in_real_time(ros_domain, tmp_path):
                 lost = int(kv1['lost_steps']) - int(kv0['lost_steps'])
                 row.outcome = (
                     f"{res['sent']} sent at {res['rate_hz']:.0f}/s; node took {seen} (the "
-                    f"rest superseded in its keep-last queue), held {kv1['command']}; "
+                    'rest superseded in its keep-last queue), of which '
+                    f"{c1['commands_superseded'] - c0['commands_superseded']} superseded "
+                    f"unread by a newer one in the same period, held {kv1['command']}; "
                     f'RSS {rss0} -> {rss1} KiB; {over} overruns ({lost} steps) reported; '
                     f'{len(msgs)} states, consecutive, finite')
                 assert res['rate_hz'] >= 1e4 or res['sent'] >= 2e4, res
@@ -350,12 +360,16 @@ def test_flood_and_two_controllers_in_real_time(ros_domain, tmp_path):
         c0, c1, kv = flood('flood: motor_command 0.1 rad at full speed for 2 s, last 0.123',
                            value=0.1, last=0.123, duration=2.0)
         assert float(kv['command']) == 0.123, 'the latest command must win'
-        assert c1['commands_accepted'] - c0['commands_accepted'] == total(c1) - total(c0)
+        sup = c1['commands_superseded'] - c0['commands_superseded']
+        assert c1['commands_accepted'] - c0['commands_accepted'] + sup == total(c1) - total(c0)
+        assert sup > 0, 'a flood at full speed must bring several commands per period'
         c0, c1, kv = flood('flood: joint_command position NaN at full speed for 1.5 s',
                            topic='joint_command', kind='joint', value=math.nan,
                            duration=1.5)
         assert float(kv['command']) == 0.123, 'rejected commands changed the held one'
-        assert c1['rejected_non_finite'] - c0['rejected_non_finite'] == total(c1) - total(c0)
+        sup = c1['commands_superseded'] - c0['commands_superseded']
+        assert c1['rejected_non_finite'] - c0['rejected_non_finite'] + sup == \
+            total(c1) - total(c0)
 
         # two controllers at once: no arbitration, the latest command wins, all counted
         with case('command conflict', 'two controllers at 100 Hz each (0.2 vs 0.4 rad)') \
@@ -376,11 +390,13 @@ def test_flood_and_two_controllers_in_real_time(ros_domain, tmp_path):
                 d1 = diags.messages[-1]
             c1 = counters(d1)
             got = c1['commands_accepted'] - c0['commands_accepted']
+            sup = c1['commands_superseded'] - c0['commands_superseded']
             held = float(diag_values(d1)['command'])
-            row.outcome = (f'{sent[0]} + {sent[1]} sent, {got} accepted (none lost), '
-                           f'held {held} (the later one wins)')
-            assert got == sum(sent) and held in (0.2, 0.4)
-            fault_report.lost('commands of two controllers', sum(sent) - got)
+            row.outcome = (f'{sent[0]} + {sent[1]} sent, {got} accepted and {sup} superseded '
+                           'by the other one in the same period (none lost), held '
+                           f'{held} (the later one wins)')
+            assert got + sup == sum(sent) and held in (0.2, 0.4)
+            fault_report.lost('commands of two controllers', sum(sent) - got - sup)
             fault_report.checked(sum(sent))
         assert sim.alive(), sim.describe()
     assert sim.returncode == 0, sim.describe()
@@ -420,6 +436,14 @@ def test_raw_bytes_the_fast_reader_declines_go_to_rclpy_or_are_counted(ros_domai
     be = _cdr_be_joint_state(['motor'], [0.3])
     ref = deserialize_message(be, JointState)       # the expectation comes from rclpy
     assert list(ref.name) == ['motor'] and list(ref.position) == [0.3]
+    from rclpy.serialization import serialize_message
+    padded = serialize_message(js(['motor'], [0.35]))
+    padded = padded[:3] + b'\x03' + padded[4:] + b'\xff' * 3    # 3 bytes of padding announced
+    assert deserialize_message(padded[:-3], JointState).position[0] == 0.35
+    many = [f'j{i}' for i in range(4095)] + ['motor']
+    big = serialize_message(js(many, [0.0] * 4095 + [0.4]))
+    be_big = _cdr_be_joint_state([f'j{i}' for i in range(5000)] + ['motor'], [0.45] * 5001)
+    assert len(be_big) > 32768 and deserialize_message(be_big, JointState).position[-1] == 0.45
     inputs = [
         ('joint_command: LE header + 7 bytes of 0xff', 'joint_command',
          b'\x00\x01\x00\x00' + b'\xff' * 7, 'rejected_malformed', None),
@@ -431,6 +455,14 @@ def test_raw_bytes_the_fast_reader_declines_go_to_rclpy_or_are_counted(ros_domai
          'rejected_malformed', None),
         ('motor_command: big-endian CDR 0.2 rad', 'motor_command',
          b'\x00\x00\x00\x00' + struct.pack('>d', 0.2), 'commands_accepted', 0.2),
+        ('motor_command: 10 bytes padded to 12 (padding count 2)', 'motor_command',
+         b'\x00\x01\x00\x02' + b'\x01' * 6 + b'\x00\x00', 'rejected_malformed', None),
+        ('joint_command: motor 0.35 rad + 3 bytes of announced padding', 'joint_command',
+         padded, 'commands_accepted', 0.35),
+        ('joint_command: 4096 names (fast reader), motor last 0.4 rad', 'joint_command', big,
+         'commands_accepted', 0.4),
+        ('joint_command: big-endian, 5001 names (> 32 KiB, not for rclpy in the loop)',
+         'joint_command', be_big, 'rejected_too_large', None),
     ]
     args = LOCKSTEP if mode == 'lockstep' else [
         '-p', 'marker_rate_hz:=0.0', '-p', 'diagnostics_rate_hz:=50.0', '-p',
