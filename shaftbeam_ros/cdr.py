@@ -544,4 +544,3 @@ def _scan_names(data, pos, end, count):
     names = [bytes(data[pos + 4 * k + 4:pos + 4 * k + 3 + n]).decode('utf-8')
              for k, n in zip(s[:shown].tolist(), lengths[:shown].tolist())]
     return motor, names, pos + 4 * int(e[-1]) + 4
-

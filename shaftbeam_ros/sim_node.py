@@ -20,11 +20,11 @@ dedicated loop thread sleeps until absolute deadlines ``t0 + k T / realtime_fact
 (``time.monotonic_ns``; no drift), runs the due control periods (a late tick is caught up
 by up to ``max_catchup_steps`` exact physics steps, beyond which an overrun is counted and
 the loop re-synchronises) and publishes each period's state.  The loop thread also takes
-the commands (before each period) and publishes diagnostics and the marker (in a period's
-slack); services and parameters run in the executor thread and hand their data over under
-one short lock.  In lockstep mode there is no loop thread: each accepted command advances
-exactly one control period and publishes once.  See docs/interface.md for the whole
-interface.
+the commands (before each period, reading only the newest) and publishes diagnostics and
+the marker (in a period's slack); services and parameters run in the executor thread and
+hand their data over under one short lock.  In lockstep mode there is no loop thread:
+each accepted command advances exactly one control period and publishes once.  See
+docs/interface.md for the whole interface.
 """
 
 import ctypes
