@@ -16,27 +16,41 @@
 experiment: run a scenario and record every topic to a rosbag2 bag.
 
 The sim node runs in this process (so its ``publish_counts`` can be read exactly) next to a
-recorder node that subscribes to every topic (raw CDR, reliable, keep-all) and writes them
-with :class:`shaftbeam_ros.bag_io.BagWriter`; the controller runs as its own process and
-talks to the sim only over topics.  Start order: recorder, controller (until the recorder
-and the controller are matched), then the sim, so nothing published is missed.  At the end
-(sim time >= duration, or SIGINT / SIGTERM) the controller is stopped and prints its publish
-counts, the sim loop and timers stop, the recorder drains, and the counts published and
-recorded are compared and stored with the bag (``/experiment/result`` and metadata
-custom_data), next to the scenario and the derived model values (``/experiment/scenario``).
+recorder node that subscribes to every topic (raw CDR, keep-all, with the QoS the scenario
+gives the sim: reliable, or best effort when the sim publishes best effort) and writes them
+with :class:`shaftbeam_ros.bag_io.BagWriter`; the controller runs as its own process (with a
+``qos_reliability`` matched with the sim's, :func:`shaftbeam_ros.scenario.controller_qos`)
+and talks to the sim only over topics.  Start order: recorder (``/rosout`` and
+``/parameter_events`` included, so the children's first log lines are in the bag), the
+controller (until the recorder and the controller are matched), then the sim, so nothing
+published is missed.
+
+The recording covers sim time [0, duration]: states, wrenches, clock and (state-triggered)
+commands stamped after ``duration`` are counted but not written.  At the end (sim time >=
+duration, SIGINT / SIGTERM at any moment, or the watchdog: no new joint_states for
+``--watchdog`` seconds) the sim stops first, the controller answers what it has and is
+stopped, the recorder drains, and the counts are checked: everything published was
+received, and the bag holds every control period of the run (duration x rate).  The result
+(also the controller's answered fraction and longest gap) is stored with the bag
+(``/experiment/result`` and metadata custom_data ``result``), next to the scenario and the
+derived model values (``/experiment/scenario``).  Exit code 0 = complete, 1 = failed or
+incomplete (one line ``experiment: error: ...``), 2 = bad arguments, 130 = interrupted.
 
 Usage::
 
     ros2 run shaftbeam_ros experiment shear_feedback_on --out bags/on
-    python -m shaftbeam_ros.experiment scenarios/paper_fig6.yaml --storage sqlite3
+    python -m shaftbeam_ros.experiment scenarios/paper_fig6.yaml --storage sqlite3 --json
 """
 
 import argparse
+from array import array
 import importlib
 import json
 import os
 import re
+import shutil
 import signal
+import struct
 import subprocess
 import sys
 import tempfile
@@ -47,7 +61,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 import yaml
 
@@ -64,19 +78,39 @@ KNOWN_TOPICS = {
     'diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
     'beam_marker': 'visualization_msgs/msg/Marker',
 }
+#: Recorded from the start, before any child exists (rcl's rosout QoS: reliable, transient
+#: local, 10 s lifespan; parameter events: reliable, volatile).
+GRAPH_TOPICS = {
+    '/rosout': ('rcl_interfaces/msg/Log', True),
+    '/parameter_events': ('rcl_interfaces/msg/ParameterEvent', False),
+}
+#: Topics stamped with sim time: the recording keeps those stamped <= duration.
+STATE_TOPICS = ('joint_states', 'beam_root_wrench', 'clock')
 _INTEGER_PARAMS = {'qos_depth'}
+DEFAULT_WATCHDOG = 5.0            # [s] without a new joint_states before the run is failed
+CONNECT_TIMEOUT = 60.0            # [s] for the controller to be matched with the graph
+CONTROLLER_STOP_TIMEOUT = 8.0     # [s] after SIGINT before the controller is killed
+DRAIN_TIMEOUT = 20.0              # [s] for the recorder to receive what was published
 
-#: Set by SIGINT / SIGTERM: the run stops in order (a second signal aborts at once).
+#: Set by SIGINT / SIGTERM: the run stops in order whatever it is doing.
 STOP = threading.Event()
+_SIGNALS = []                     # (signal number, phase) of every signal received
+_PHASE = ['start']
 
 
 def _on_signal(signum, frame):
-    if STOP.is_set():
-        raise KeyboardInterrupt(f'signal {signum} again')
+    _SIGNALS.append((signum, _PHASE[0]))
     STOP.set()
 
 
+def _hurry():
+    """Return True after a second signal: skip the waits for the last messages."""
+    return len(_SIGNALS) >= 2
+
+
 _MSGTYPE = re.compile(r'^[A-Za-z][A-Za-z0-9_]*/msg/[A-Za-z][A-Za-z0-9_]*$')
+_STAMP_LE = struct.Struct('<iI')
+_STAMP_BE = struct.Struct('>iI')
 
 
 def _msg_class(msgtype):
@@ -95,21 +129,97 @@ def _msg_class(msgtype):
     return getattr(importlib.import_module(f'{pkg}.msg'), name)
 
 
-class Recorder(Node):
-    """Subscribe to every topic (known ones at once, others as discovered) and record."""
+def stamp_ns(data):
+    """
+    Return the stamp [ns] of CDR bytes whose message starts with a Time (Header, Clock).
 
-    def __init__(self, writer, **kwargs):
+    Parameters
+    ----------
+    data : bytes
+        CDR bytes with the 4-byte encapsulation header.
+
+    Returns
+    -------
+    int or None
+        sec * 1e9 + nanosec, or None if the bytes are too short or the stamp is invalid.
+
+    """
+    if len(data) < 12:
+        return None
+    sec, nsec = (_STAMP_LE if data[1] & 1 else _STAMP_BE).unpack_from(data, 4)
+    if nsec >= 1_000_000_000:
+        return None
+    return sec * 1_000_000_000 + nsec
+
+
+def _reliability(name):
+    return ReliabilityPolicy.BEST_EFFORT if name == 'best_effort' else \
+        ReliabilityPolicy.RELIABLE
+
+
+class Recorder(Node):
+    """
+    Subscribe to every topic (known ones at once, others as discovered) and record.
+
+    Parameters
+    ----------
+    writer : shaftbeam_ros.bag_io.BagWriter
+        The open bag.
+    reliability : dict, optional
+        Topic name (relative) -> 'reliable' | 'best_effort' for the known topics
+        (default reliable); discovered topics are subscribed best effort when one of their
+        publishers is.
+    cutoff_ns : int, optional
+        Messages of the state topics and of the stamped topics stamped later than this
+        [ns of sim time] are counted (:attr:`after_end`), not recorded.
+    stamped : iterable of str
+        Further topics (relative) cut by stamp (joint_command of a state-triggered
+        controller).
+    **kwargs
+        Passed to :class:`rclpy.node.Node`.
+
+    Attributes
+    ----------
+    received : dict
+        Messages received, by topic (absolute name), recorded or not.
+    after_end : dict
+        Messages not recorded because they were stamped after ``cutoff_ns`` (or arrived
+        after :meth:`close_commands`), by topic.
+    stamps : dict
+        Stamps [ns] of the recorded state and command messages, by topic (array 'q').
+
+    """
+
+    def __init__(self, writer, reliability=None, cutoff_ns=None, stamped=(), **kwargs):
         super().__init__('experiment_recorder', **kwargs)
         self.writer = writer
         self.received = {}
+        self.after_end = {}
+        self.stamps = {}
+        self.cutoff_ns = cutoff_ns
+        self._reliability = dict(reliability or {})
+        self._stamped = {'/' + t for t in (*STATE_TOPICS, *stamped)}
+        self._commands_open = True
+        self.newest_state_ns = None        # newest joint_states stamp received
+        self.progress_time = None          # monotonic time it was received
+        self.last_command_time = None      # monotonic time of the last joint_command
         self._subs = {}
-        self._qos = QoSProfile(history=HistoryPolicy.KEEP_ALL,
-                               reliability=ReliabilityPolicy.RELIABLE)
+        for topic, (msgtype, transient) in GRAPH_TOPICS.items():
+            qos = QoSProfile(history=HistoryPolicy.KEEP_ALL,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL if transient
+                             else DurabilityPolicy.VOLATILE)
+            self.subscribe(topic, msgtype, qos,
+                           bag_io.qos_profile(True, 1000, transient_local=transient))
         for name, msgtype in KNOWN_TOPICS.items():
-            self.subscribe('/' + name, msgtype)
+            rel = self._reliability.get(name, 'reliable')
+            self.subscribe('/' + name, msgtype,
+                           QoSProfile(history=HistoryPolicy.KEEP_ALL,
+                                      reliability=_reliability(rel)),
+                           bag_io.qos_profile(rel == 'reliable', 10))
         self.create_timer(0.5, self.discover)
 
-    def subscribe(self, topic, msgtype):
+    def subscribe(self, topic, msgtype, qos=None, offered=None):
         """Record one more topic (idempotent)."""
         if topic in self._subs:
             return
@@ -119,24 +229,72 @@ class Recorder(Node):
             self.get_logger().warning(f'cannot record {topic} ({msgtype}): unknown type')
             self._subs[topic] = None
             return
-        self.writer.add_topic(topic, msgtype)
+        if qos is None:
+            qos = QoSProfile(history=HistoryPolicy.KEEP_ALL,
+                             reliability=ReliabilityPolicy.RELIABLE)
+        self.writer.add_topic(topic, msgtype, offered)
         self.received[topic] = 0
+        self.after_end[topic] = 0
+        stamped = topic in self._stamped
+        keep = array('q') if stamped or topic == '/joint_command' else None
+        if keep is not None:
+            self.stamps[topic] = keep
+        state = topic == '/joint_states'
+        command = topic == '/joint_command'
+        writer, counts = self.writer, self.writer.counts
 
-        def callback(data, topic=topic):
+        def callback(data):
             self.received[topic] += 1
-            self.writer.write_raw(topic, data)
-        self._subs[topic] = self.create_subscription(cls, topic, callback, self._qos, raw=True)
+            ns = stamp_ns(data) if keep is not None else None
+            if state and ns is not None and (self.newest_state_ns is None or
+                                             ns > self.newest_state_ns):
+                self.newest_state_ns = ns
+                self.progress_time = time.monotonic()
+            if command:
+                self.last_command_time = time.monotonic()
+                if not self._commands_open:
+                    self.after_end[topic] += 1
+                    return
+            if stamped and ns is not None and self.cutoff_ns is not None and \
+                    ns > self.cutoff_ns:
+                self.after_end[topic] += 1
+                return
+            n = counts.get(topic, 0)
+            writer.write_raw(topic, data)
+            if keep is not None and ns is not None and counts.get(topic, 0) > n:
+                keep.append(ns)
+        self._subs[topic] = self.create_subscription(cls, topic, callback, qos, raw=True)
+
+    def close_commands(self):
+        """Record no further joint_command (the sim has stopped; timer-triggered controllers)."""
+        self._commands_open = False
 
     def discover(self):
-        """Subscribe to topics that appeared in the graph."""
+        """Subscribe to topics that appeared in the graph (best effort if a publisher is)."""
         for topic, types in self.get_topic_names_and_types():
-            if topic not in self._subs and types:
-                self.subscribe(topic, types[0])
+            if topic in self._subs or not types:
+                continue
+            try:
+                infos = self.get_publishers_info_by_topic(topic)
+            except Exception:      # noqa: B902 - the graph changed under the query
+                infos = []
+            best_effort = any(i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+                              for i in infos)
+            rel = 'best_effort' if best_effort else 'reliable'
+            self.subscribe(topic, types[0],
+                           QoSProfile(history=HistoryPolicy.KEEP_ALL,
+                                      reliability=_reliability(rel)),
+                           bag_io.qos_profile(not best_effort, 10))
 
     def publishers_of(self, topic):
         """Return how many publishers the recorder's subscription of topic is matched to."""
         sub = self._subs.get(topic)
         return sub.get_publisher_count() if sub is not None else 0
+
+    def recorded_stamps(self, topic):
+        """Return the stamps [ns] recorded on a topic (relative name), as a list."""
+        keep = self.stamps.get('/' + topic)
+        return list(keep) if keep is not None else []
 
 
 def _controller_params_file(scn, folder):
@@ -148,6 +306,7 @@ def _controller_params_file(scn, folder):
             v = float(v)
         params[k] = v
     params['command_mode'] = scn.command_mode
+    params['qos_reliability'] = scn.controller_qos_reliability
     path = os.path.join(folder, 'controller.yaml')
     with open(path, 'w', encoding='utf-8') as f:
         yaml.safe_dump({scn.controller: {'ros__parameters': params}}, f)
@@ -164,9 +323,10 @@ def _die_with_parent():
 
 
 def _wait(cond, timeout, alive=lambda: True, stoppable=True):
+    """Poll cond until true, timeout, not alive, a signal (stoppable) or a second signal."""
     end = time.monotonic() + timeout
-    while time.monotonic() < end and rclpy.ok() and alive() and not (stoppable and
-                                                                     STOP.is_set()):
+    while time.monotonic() < end and rclpy.ok() and alive() and not (
+            (stoppable and STOP.is_set()) or _hurry()):
         if cond():
             return True
         time.sleep(0.01)
@@ -176,13 +336,394 @@ def _wait(cond, timeout, alive=lambda: True, stoppable=True):
 def _sim_overrides(scn):
     vals = dict(scn.sim_parameters())
     vals.setdefault('state_qos_depth', 10000)
-    out = []
-    for k, v in vals.items():
-        out.append(Parameter(k, value=v))
-    return out
+    return [Parameter(k, value=v) for k, v in vals.items()]
 
 
-def run_experiment(scn, bag_path, storage=None, log=print):
+def periods_up_to(t_ns, physics_rate_hz, steps_per_period):
+    """
+    Count the control periods k >= 1 whose sim_node stamp is <= t_ns.
+
+    sim_node stamps period k with ``k * steps_per_period * 1e9 // physics_rate_hz`` [ns]
+    (:attr:`shaftbeam_ros.sim_core.Simulator.sim_time_ns`); this inverts that exactly.
+
+    Parameters
+    ----------
+    t_ns : int
+        Sim time [ns].
+    physics_rate_hz : int
+        Physics steps per second [Hz].
+    steps_per_period : int
+        Physics steps per control period.
+
+    Returns
+    -------
+    int
+        The number of periods.
+
+    """
+    if t_ns < 0:
+        return 0
+    return ((int(t_ns) + 1) * physics_rate_hz - 1) // (steps_per_period * 1_000_000_000)
+
+
+def command_stats(states, commands):
+    """
+    How well the controller answered: the fraction of states answered and the longest gap.
+
+    Parameters
+    ----------
+    states : iterable of int
+        joint_states stamps [ns].
+    commands : iterable of int
+        joint_command stamps [ns] (a state-triggered controller stamps each command with
+        the state it answers).
+
+    Returns
+    -------
+    dict
+        ``answered`` (distinct states with a command of the same stamp), ``states``
+        (distinct states), ``answered_fraction`` (None without states) and
+        ``longest_gap_s``: the longest sim time between two consecutive answered states,
+        counting from the first state and up to the last (one control period when every
+        state is answered; None without states).
+
+    """
+    st = sorted(set(states))
+    if not st:
+        return {'answered': 0, 'states': 0, 'answered_fraction': None, 'longest_gap_s': None}
+    cmd = set(commands)
+    answered = [s for s in st if s in cmd]
+    marks = [st[0]] + answered + [st[-1]]
+    gap = max(b - a for a, b in zip(marks, marks[1:]))
+    return {'answered': len(answered), 'states': len(st),
+            'answered_fraction': len(answered) / len(st), 'longest_gap_s': gap / 1e9}
+
+
+class _Experiment:
+    """One run: the recorder, the controller process and the sim, started and stopped."""
+
+    def __init__(self, scn, writer, watchdog, progress):
+        self.scn = scn
+        self.writer = writer
+        self.progress = progress
+        v = scn.values
+        self.lockstep = bool(v['lockstep'])
+        self.physics = int(v['physics_rate_hz'])
+        self.spp = self.physics // int(v['publish_rate_hz'])
+        self.period_s = self.spp / self.physics
+        self.rtf = float(v['realtime_factor'])
+        self.clock = bool(v['publish_clock']) or self.lockstep or self.rtf != 1.0
+        self.duration_ns = round(scn.duration * 1e9)
+        # slow real-time runs publish less often than the watchdog: allow 3 periods
+        self.watchdog = float(watchdog)
+        if not self.lockstep and self.rtf > 0.0:
+            self.watchdog = max(self.watchdog, 3.0 * self.period_s / self.rtf)
+        self.trigger = scn.controller_parameters.get('trigger', 'state')
+        self.result = {'scenario': scn.name, 'bag': writer.path, 'interrupted': False}
+        self.proc = self.sim = self.executor = self.recorder = None
+        self.sim_started = None
+        self.sim_end_ns = 0
+        self.threads = []
+        self.errors = []
+        self.tmp = None
+        self.published = {}
+
+    # ---------------------------------------------------------------- phases
+    def run(self, log):
+        from .sim_node import make_executor
+        scn = self.scn
+        try:
+            _PHASE[0] = 'recorder start'
+            meta = scn.to_json()
+            self.writer.set_custom_data('scenario', meta)
+            self.writer.write_string('/experiment/scenario', meta)
+            rel = {t: scn.values['state_qos_reliability'] for t in STATE_TOPICS}
+            if scn.controller != 'none':
+                rel['joint_command'] = scn.controller_qos_reliability
+            stamped = ('joint_command',) if (scn.controller != 'none' and
+                                             self.trigger == 'state') else ()
+            self.recorder = Recorder(self.writer, rel, self.duration_ns, stamped)
+            self.executor = make_executor('single_threaded')
+            self.executor.add_node(self.recorder)
+            spin = threading.Thread(target=_spin, args=(self.executor, self.errors),
+                                    daemon=True)
+            spin.start()
+            self.threads.append(spin)
+            if scn.controller != 'none' and not STOP.is_set():
+                _PHASE[0] = 'controller connect'
+                if not self._start_controller(log):
+                    return
+            if STOP.is_set():
+                return
+            _PHASE[0] = 'sim start'
+            self._start_sim()
+            if STOP.is_set():
+                return
+            _PHASE[0] = 'run'
+            log(f'experiment {scn.name}: running {scn.duration:g} s of sim time, bag '
+                f'{self.writer.path}')
+            self._run_loop()
+        except KeyboardInterrupt:
+            STOP.set()
+        except (RuntimeError, OSError) as exc:
+            self.result['error'] = str(exc)
+        finally:
+            _PHASE[0] = 'finish'
+            self._finish()
+
+    def _start_controller(self, log):
+        scn = self.scn
+        self.tmp = tempfile.mkdtemp(prefix='shaftbeam_exp_')
+        cmd = [sys.executable, '-m', f'shaftbeam_ros.{scn.controller}', '--ros-args',
+               '--params-file', _controller_params_file(scn, self.tmp)]
+        # own session: a Ctrl-C in the terminal reaches this process only, which then
+        # stops the controller in order (after the sim)
+        self.proc = proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True,
+                                            preexec_fn=_die_with_parent,
+                                            start_new_session=True)
+        rec = self.recorder
+        wrench = scn.controller == 'shear_feedback_controller' and \
+            scn.controller_parameters.get('shear_source', 'wrench') == 'wrench'
+        if self.progress is not None:
+            self.progress(f'experiment {scn.name}: waiting for {scn.controller} to connect')
+
+        def ready():
+            return (rec.publishers_of('/joint_command') >= 1
+                    and rec.count_subscribers('/joint_states') >= 2
+                    and (not wrench or rec.count_subscribers('/beam_root_wrench') >= 2))
+        ok = _wait(ready, CONNECT_TIMEOUT, lambda: proc.poll() is None)
+        if STOP.is_set():
+            return False
+        if not ok:
+            code = proc.poll()
+            self.result['error'] = (
+                f'controller {scn.controller} did not connect within {CONNECT_TIMEOUT:g} s'
+                if code is None else
+                f'controller {scn.controller} exited with code {code} before connecting')
+            return False
+        return True
+
+    def _start_sim(self):
+        from .sim_node import SimNode
+        self.sim = SimNode(parameter_overrides=_sim_overrides(self.scn))
+        self.sim_started = time.monotonic()
+        self.executor.add_node(self.sim)
+
+    def _run_loop(self):
+        sim, rec, proc = self.sim, self.recorder, self.proc
+        t_wall = time.monotonic()
+        next_print = t_wall + 0.25
+        try:
+            while True:
+                if STOP.is_set() or not rclpy.ok():
+                    break
+                if sim.sim.sim_time_ns >= self.duration_ns:
+                    break
+                if self.writer.error is not None:
+                    break                 # disk full: stop now, keep what is recorded
+                if proc is not None and proc.poll() is not None:
+                    self.result['error'] = (f'controller {self.scn.controller} exited early '
+                                            f'with code {proc.returncode}')
+                    break
+                if self.errors:
+                    self.result['error'] = (f'recorder / sim executor failed: '
+                                            f'{self.errors[0]!r}')
+                    break
+                now = time.monotonic()
+                since = rec.progress_time or self.sim_started
+                if now - since > self.watchdog:
+                    self.result['error'] = self._watchdog_message()
+                    self.result['watchdog'] = True
+                    break
+                if self.progress is not None and now >= next_print:
+                    next_print = now + 0.25
+                    self.progress(self._progress_line(now - t_wall))
+                time.sleep(0.01)
+        finally:
+            self.result['wall_time_s'] = time.monotonic() - t_wall
+
+    def _progress_line(self, wall):
+        t = self.sim.sim.sim_time
+        rec = self.recorder.received
+        n = sum(self.writer.counts.values())
+        return (f'experiment {self.scn.name}: sim {t:.3f} / {self.scn.duration:g} s, '
+                f"{rec.get('/joint_states', 0)} states, {rec.get('/joint_command', 0)} "
+                f'commands, {n} messages recorded, {t / wall if wall > 0 else 0.0:.2f}x '
+                'real time')
+
+    def _watchdog_message(self):
+        rec, scn = self.recorder, self.scn
+        t = self.sim.sim.sim_time
+        what = 'no joint_states' if rec.newest_state_ns is None else 'no new joint_states'
+        head = f'{what} for {self.watchdog:.1f} s at sim time {t:.3f} s'
+        if rec.publishers_of('/joint_states') == 0:
+            why = ("the recorder is not matched with the sim's joint_states publisher: is "
+                   "the recorder QoS compatible with the sim's?")
+        elif not self.lockstep:
+            why = 'the real-time sim loop does not advance'
+        elif scn.controller == 'none':
+            why = ("lockstep with controller 'none': nothing answers the states (an external "
+                   'node must publish joint_command)')
+        else:
+            n = rec.received.get('/joint_command', 0)
+            why = (f'the lockstep sim waits for a joint_command answering its last state, '
+                   f'the controller published {n}: is the controller QoS compatible with the '
+                   "sim's, or was a best-effort message lost?")
+        return f'{head}: {why}'
+
+    # ----------------------------------------------------------------- finish
+    def _finish(self):
+        """Stop the sim, then the controller; drain, compare, close the bag, clean up."""
+        res, writer, rec = self.result, self.writer, self.recorder
+        try:
+            if self.sim is not None:
+                self._stop_sim()
+            if self.proc is not None:
+                self._stop_controller()
+            if rec is not None and rclpy.ok() and writer.error is None:
+                def drained():
+                    return all(rec.received.get('/' + k, 0) >= n
+                               for k, n in self._published().items())
+                _wait(drained, DRAIN_TIMEOUT, stoppable=False)
+            self._compare()
+            text = json.dumps(res, sort_keys=True, default=str)
+            writer.set_custom_data('result', text)
+            writer.write_string('/experiment/result', text)
+        finally:
+            try:
+                writer.close()
+            except OSError:
+                pass                                   # writer.error says what is missing
+            if writer.error is not None:
+                t = res.get('sim_time_s')
+                closed = 'could not be closed' not in writer.error
+                res['bag_closed'] = closed
+                res['error'] = (
+                    writer.error + (f' (sim time {t:.3f} s)' if t is not None else '') +
+                    ('; the bag is closed and holds every message received before'
+                     if closed else ''))
+            if self.executor is not None:
+                try:
+                    self.executor.shutdown(timeout_sec=1.0)
+                except Exception:      # noqa: B902 - already shut down by the signal
+                    pass
+            for t in self.threads:
+                t.join(timeout=5.0)          # no executor thread may outlive the context
+            for node in (self.sim, rec):
+                if node is not None:
+                    try:
+                        node.destroy_node()
+                    except Exception:  # noqa: B902 - the context is gone already
+                        pass
+            if self.proc is not None and self.proc.poll() is None:
+                self.proc.kill()
+                self.proc.wait()
+            if self.tmp is not None:
+                shutil.rmtree(self.tmp, ignore_errors=True)
+            res['interrupted'] = bool(_SIGNALS) or res['interrupted']
+            if _SIGNALS:
+                res['interrupted_in'] = _SIGNALS[0][1]
+
+    def _stop_sim(self):
+        sim = self.sim
+        sim.stop_loop()
+        for t in list(sim.timers):
+            t.cancel()
+        try:
+            self.executor.remove_node(sim)      # lockstep: no command advances it any more
+        except Exception:      # noqa: B902 - the executor is shut down already
+            pass
+        time.sleep(0.2)                         # let a callback already running finish
+        self.sim_end_ns = sim.sim.sim_time_ns
+        self.result['sim_time_s'] = sim.sim.sim_time
+        self.result['loop_counts'] = dict(sim.loop_counts)
+
+    def _stop_controller(self):
+        proc, rec = self.proc, self.recorder
+        if self.sim is not None and proc.poll() is None and self.trigger == 'state':
+            # the controller answers the states it has (bounded: a state it skipped is
+            # never answered, so also stop once no command came for 0.3 s)
+            stopped = time.monotonic()
+            states = rec.recorded_stamps('joint_states')
+            last = max(states) if states else None
+
+            def answered():
+                cmds = rec.stamps.get('/joint_command')
+                if last is None or (cmds and cmds[-1] >= last):
+                    return True
+                t = rec.last_command_time or stopped
+                return time.monotonic() - max(t, stopped) > 0.3
+            _wait(answered, 3.0, stoppable=False)
+        if self.trigger != 'state':
+            rec.close_commands()          # timer commands after the sim stopped: not recorded
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+        try:
+            out, _ = proc.communicate(timeout=CONTROLLER_STOP_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            out, _ = proc.communicate()
+            self.result['controller_killed'] = True
+        self.result['controller_exit_code'] = proc.returncode
+        for line in (out or '').splitlines():
+            if line.startswith('{') and '"published"' in line:
+                try:
+                    self.published.update(json.loads(line)['published'])
+                except (ValueError, KeyError, TypeError):
+                    pass
+
+    def _published(self):
+        out = dict(self.published)
+        if self.sim is not None:
+            out.update(self.sim.publish_counts)
+        return out
+
+    def _compare(self):
+        """Fill the counts: published, received, recorded, expected; answered fraction."""
+        res, rec = self.result, self.recorder
+        published = self._published()
+        recorded = {k.lstrip('/'): v for k, v in self.writer.counts.items()}
+        res['published'] = published
+        res['recorded'] = recorded
+        if rec is None:
+            res['counts_match'] = False
+            return
+        received = {k.lstrip('/'): v for k, v in rec.received.items()}
+        res['received'] = received
+        res['after_duration'] = {k.lstrip('/'): v for k, v in rec.after_end.items() if v}
+        lost = {k: n - received.get(k, 0) for k, n in published.items()
+                if received.get(k, 0) < n}
+        # a run stopped by a signal is complete up to where it stopped; any other run must
+        # hold every control period up to duration
+        t_end = min(self.duration_ns, self.sim_end_ns) if _SIGNALS else self.duration_ns
+        expected = {}
+        if self.sim is not None:
+            n = periods_up_to(t_end, self.physics, self.spp) + (1 if self.lockstep else 0)
+            for topic in STATE_TOPICS:
+                if topic != 'clock' or self.clock:
+                    expected[topic] = n
+        distinct = {k: len(set(rec.recorded_stamps(k))) for k in expected}
+        res['expected'] = expected
+        res['expected_to_s'] = t_end / 1e9
+        res['recorded_periods'] = distinct
+        if lost:
+            res['lost'] = lost
+        res['counts_match'] = bool(expected) and distinct['joint_states'] > 0 and \
+            not lost and all(distinct[k] == n for k, n in expected.items())
+        if self.scn.controller != 'none':
+            if self.trigger == 'state':
+                stats = command_stats(rec.recorded_stamps('joint_states'),
+                                      rec.recorded_stamps('joint_command'))
+            else:
+                stats = {'answered_fraction': None, 'longest_gap_s': None}
+            res['controller'] = dict(stats, trigger=self.trigger)
+        if self.writer.error is not None:
+            res['disk_full'] = self.writer.disk_full
+            res['not_recorded'] = {k.lstrip('/'): v for k, v in self.writer.dropped.items()}
+
+
+def run_experiment(scn, bag_path, storage=None, log=print, watchdog=DEFAULT_WATCHDOG,
+                   progress=None):
     """
     Run one scenario and record it.
 
@@ -195,72 +736,33 @@ def run_experiment(scn, bag_path, storage=None, log=print):
     storage : str, optional
         'mcap' or 'sqlite3' (default: the scenario's).
     log : callable
-        Progress output.
+        Receives the start line (the run phase begins).
+    watchdog : float
+        The run fails when no new joint_states arrives for this long [s] (wall time; at
+        least three control periods of a slow real-time run).
+    progress : callable, optional
+        Receives a progress line about four times a second (None: no progress).
 
     Returns
     -------
     dict
-        The result: published and recorded counts per topic, whether they match, sim
-        time reached, loop statistics, interrupted flag.
+        The result: counts published, received, recorded and expected per topic, whether
+        they match, sim time reached, loop statistics, the controller's answered fraction
+        and longest gap, interrupted flag, and ``error`` when the run failed.
+
+    Raises
+    ------
+    ValueError
+        If the bag cannot be created.
 
     """
-    from .sim_node import make_executor, SimNode
     try:
         writer = bag_io.BagWriter(bag_path, storage or scn.storage).open()
     except OSError as exc:
         raise ValueError(f'cannot create the bag {bag_path}: {exc.strerror or exc}') from None
-    result = {'scenario': scn.name, 'bag': bag_path, 'interrupted': False}
-    proc = sim = None
-    executor = None
-    tmp = tempfile.mkdtemp(prefix='shaftbeam_exp_')
-    errors = []
-    threads = []
-    try:
-        meta = scn.to_json()
-        writer.set_custom_data('scenario', meta)
-        writer.write_string('/experiment/scenario', meta)
-        recorder = Recorder(writer)
-        executor = make_executor('single_threaded')
-        if scn.controller != 'none':
-            cmd = [sys.executable, '-m', f'shaftbeam_ros.{scn.controller}', '--ros-args',
-                   '--params-file', _controller_params_file(scn, tmp)]
-            proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True,
-                                    preexec_fn=_die_with_parent)
-            wrench = scn.controller == 'shear_feedback_controller'
-
-            def ready():
-                return (recorder.publishers_of('/joint_command') >= 1
-                        and recorder.count_subscribers('/joint_states') >= 2
-                        and (not wrench or recorder.count_subscribers('/beam_root_wrench') >= 2))
-            if not _wait(ready, 60.0, lambda: proc.poll() is None):
-                raise RuntimeError(f'controller {scn.controller} did not connect '
-                                   f'(exit code {proc.poll()})')
-        sim = SimNode(parameter_overrides=_sim_overrides(scn))
-        executor.add_node(recorder)
-        executor.add_node(sim)
-        spin = threading.Thread(target=_spin, args=(executor, errors), daemon=True)
-        spin.start()
-        threads.append(spin)
-        log(f'experiment {scn.name}: running {scn.duration:g} s of sim time, bag {bag_path}')
-        t_wall = time.monotonic()
-        while rclpy.ok() and sim.sim.sim_time < scn.duration and not STOP.is_set():
-            if writer.error is not None:
-                break                     # disk full: stop now, keep what is recorded
-            if proc is not None and proc.poll() is not None:
-                raise RuntimeError(f'controller exited early with code {proc.returncode}')
-            if errors:
-                raise RuntimeError(f'recorder / sim executor failed: {errors[0]!r}')
-            time.sleep(0.01)
-        if not rclpy.ok() or STOP.is_set():
-            result['interrupted'] = True
-        result['wall_time_s'] = time.monotonic() - t_wall
-    except KeyboardInterrupt:
-        result['interrupted'] = True
-    finally:
-        _finish(result, writer, proc, sim, executor, log, threads)
-    if result.get('error'):
-        raise RuntimeError(result['error'])
-    return result
+    exp = _Experiment(scn, writer, watchdog, progress)
+    exp.run(log)
+    return exp.result
 
 
 def _spin(executor, errors):
@@ -273,74 +775,71 @@ def _spin(executor, errors):
             errors.append(exc)
 
 
-def _finish(result, writer, proc, sim, executor, log, threads=()):
-    """Stop everything in order, drain the recorder, compare counts, close the bag."""
-    published = {}
-    try:
-        if proc is not None:
-            if proc.poll() is None:
-                proc.send_signal(2)
-            try:
-                out, _ = proc.communicate(timeout=15)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                out, _ = proc.communicate()
-            for line in (out or '').splitlines():
-                if line.startswith('{') and '"published"' in line:
-                    published.update(json.loads(line)['published'])
-        if sim is not None:
-            sim.stop_loop()
-            for t in list(sim.timers):
-                t.cancel()
-            time.sleep(0.1)                # let a callback already running finish
-            result['sim_time_s'] = sim.sim.sim_time
-            result['loop_counts'] = dict(sim.loop_counts)
+def summary(result):
+    """
+    Return a few lines for a human: counts against expected, the controller, the bag.
 
-        def current():
-            out = dict(published)
-            if sim is not None:
-                out.update(sim.publish_counts)
-            return out
+    Parameters
+    ----------
+    result : dict
+        As returned by :func:`run_experiment`.
 
-        def drained():
-            rec = writer.counts
-            return all(rec.get('/' + k, 0) >= n for k, n in current().items())
-        if rclpy.ok() and writer.error is None:
-            _wait(drained, 20.0, stoppable=False)
-        published = current()
-        recorded = {k.lstrip('/'): v for k, v in writer.counts.items()}
-        result['published'] = published
-        result['recorded'] = recorded
-        result['counts_match'] = all(recorded.get(k, 0) == n for k, n in published.items())
-        if writer.error is not None:
-            result['disk_full'] = writer.disk_full
-            result['not_recorded'] = {k.lstrip('/'): v for k, v in writer.dropped.items()}
-        text = json.dumps(result, sort_keys=True, default=str)
-        writer.set_custom_data('result', text)
-        writer.write_string('/experiment/result', text)
-    finally:
-        try:
-            writer.close()
-        except OSError:
-            pass                                   # writer.error says what is missing
-        if writer.error is not None:
-            t = result.get('sim_time_s')
-            closed = 'could not be closed' not in writer.error
-            result['bag_closed'] = closed
-            result['error'] = (
-                writer.error + (f' (sim time {t:.3f} s)' if t is not None else '') +
-                ('; the bag is closed and holds every message received before'
-                 if closed else ''))
-        if executor is not None:
-            try:
-                executor.shutdown(timeout_sec=1.0)
-            except Exception:      # noqa: B902 - already shut down by the signal
-                pass
-        for t in threads:
-            t.join(timeout=5.0)          # no executor thread may outlive the context
-        if sim is not None:
-            sim.destroy_node()
-    log(json.dumps(result, sort_keys=True, default=str))
+    Returns
+    -------
+    str
+        The summary (lines without a trailing newline).
+
+    """
+    r = result
+    if r.get('error'):
+        state = 'FAILED'
+    elif r.get('interrupted'):
+        state = f"interrupted ({r.get('interrupted_in', 'run')})"
+    else:
+        state = 'complete' if r.get('counts_match') else 'INCOMPLETE'
+    t = r.get('sim_time_s')
+    lines = [f"experiment {r['scenario']}: {state}; sim time "
+             f"{'-' if t is None else f'{t:.3f}'} s"
+             + (f", {r['wall_time_s']:.2f} s wall" if 'wall_time_s' in r else '')]
+    exp = r.get('expected', {})
+    got = r.get('recorded_periods', {})
+    parts = [f'{k} {got.get(k, 0)} / {n}' for k, n in exp.items()]
+    if 'joint_command' in r.get('recorded', {}):
+        parts.append(f"joint_command {r['recorded']['joint_command']}")
+    lost = r.get('lost')
+    lines.append('  recorded (of expected up to %.3f s): %s; %s' % (
+        r.get('expected_to_s', 0.0), ', '.join(parts) or 'nothing',
+        f'LOST in transport: {lost}' if lost else 'every published message received'))
+    c = r.get('controller')
+    if c and c.get('answered_fraction') is not None:
+        lines.append(f"  controller answered {c['answered']} of {c['states']} states "
+                     f"({100 * c['answered_fraction']:.1f} %), longest gap "
+                     f"{1e3 * c['longest_gap_s']:.1f} ms")
+    elif c:
+        lines.append(f"  controller: trigger {c['trigger']} (answered fraction not "
+                     'measured)')
+    lines.append(f"  bag {r['bag']} (result in metadata custom_data 'result')")
+    return '\n'.join(lines)
+
+
+def _progress_printer(stream, tty):
+    """Return a progress callable: one line rewritten in place on a terminal, else lines."""
+    state = {'last': 0.0, 'shown': False}
+
+    def progress(line=None):
+        if line is None:                       # end: leave the line
+            if state['shown'] and tty:
+                stream.write('\n')
+                stream.flush()
+            return
+        now = time.monotonic()
+        if not tty and now - state['last'] < 1.0:
+            return
+        state['last'] = now
+        state['shown'] = True
+        stream.write(('\r\033[K' + line) if tty else line + '\n')
+        stream.flush()
+    return progress
 
 
 def main(args=None):
@@ -352,15 +851,30 @@ def main(args=None):
     ap.add_argument('--storage', choices=('mcap', 'sqlite3'),
                     help="storage plugin (default: the scenario's, mcap)")
     ap.add_argument('--duration', type=float, help='override the sim time to record [s]')
+    ap.add_argument('--watchdog', type=float, default=DEFAULT_WATCHDOG, metavar='S',
+                    help='fail the run when no new joint_states arrives for S seconds of '
+                    f'wall time (default {DEFAULT_WATCHDOG:g})')
+    ap.add_argument('--json', action='store_true',
+                    help='print the result as one JSON line on stdout (last line)')
+    ap.add_argument('--progress', action='store_true',
+                    help='print progress on stderr even when it is not a terminal')
+    ap.add_argument('--quiet', '-q', action='store_true',
+                    help='no progress, no start line, no summary (errors and --json only)')
     ns, ros_args = ap.parse_known_args(args)
+    if not (ns.watchdog > 0.0 and ns.watchdog < float('inf')):
+        print(f'experiment: error: --watchdog must be > 0 s, got {ns.watchdog}',
+              file=sys.stderr)
+        return 2
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _on_signal)
     try:
         scn = scenario_mod.load(ns.scenario)
+        if ns.duration is not None:
+            from dataclasses import replace
+            scn = replace(scn, duration=scenario_mod._positive('--duration', ns.duration))
     except (OSError, ValueError) as exc:
         print(f'experiment: error: {exc}', file=sys.stderr)
         return 2
-    if ns.duration is not None:
-        from dataclasses import replace
-        scn = replace(scn, duration=float(ns.duration))
     out = ns.out or os.path.join('bags', f"{scn.name}_{time.strftime('%Y%m%d_%H%M%S')}")
     if os.path.lexists(out):
         print(f'experiment: error: {out} exists already (not overwriting)', file=sys.stderr)
@@ -368,18 +882,40 @@ def main(args=None):
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     sys.setswitchinterval(2e-4)      # the sim loop thread must get the GIL within 1 ms
     rclpy.init(args=['experiment'] + ros_args, signal_handler_options=SignalHandlerOptions.NO)
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, _on_signal)
+    tty = sys.stderr.isatty()
+    progress = None if ns.quiet or not (tty or ns.progress) else \
+        _progress_printer(sys.stderr, tty)
+
+    def log(text):
+        if progress is not None:
+            progress()
+        if not ns.quiet:
+            print(text, flush=True)
     try:
-        result = run_experiment(scn, out, ns.storage)
-    except (RuntimeError, ValueError) as exc:
+        result = run_experiment(scn, out, ns.storage, log, ns.watchdog, progress)
+    except ValueError as exc:
         print(f'experiment: error: {exc}', file=sys.stderr)
         return 1
     finally:
         rclpy.try_shutdown()
+    if progress is not None:
+        progress()
+    if not ns.quiet:
+        print(summary(result), flush=True)
+    if ns.json:
+        print(json.dumps(result, sort_keys=True, default=str), flush=True)
+    if result.get('error'):
+        print(f"experiment: error: {' '.join(str(result['error']).split())}; bag "
+              f"{result['bag']}", file=sys.stderr)
     if result['interrupted']:
         return 130
-    return 0 if result['counts_match'] else 1
+    if result.get('error'):
+        return 1
+    if not result['counts_match']:
+        print('experiment: error: the bag is incomplete (counts against expected in the '
+              f"result): bag {result['bag']}", file=sys.stderr)
+        return 1
+    return 0
 
 
 if __name__ == '__main__':

@@ -124,6 +124,19 @@ class Scenario:
         return self.model(input_mode).state_from(q_s=self.values['initial_q_s'],
                                                  q_b=self.values['initial_q_b'])
 
+    @property
+    def controller_qos_reliability(self):
+        """
+        Return the controller's ``qos_reliability`` that matches the sim's QoS.
+
+        Returns
+        -------
+        str or None
+            'reliable' or 'best_effort' (None without a controller).
+
+        """
+        return controller_qos(self.values, self.controller, self.controller_parameters)
+
     def sim_parameters(self):
         """
         Parameters to give sim_node: the preset and every value the scenario sets.
@@ -175,6 +188,68 @@ class Scenario:
         """Serialise the source mapping, the sim values and the derived values (for the bag)."""
         return json.dumps({'scenario': self.source, 'sim_parameters': self.values,
                            'derived': self.derived()}, sort_keys=True, default=str)
+
+
+def controller_qos(values, controller, parameters):
+    """
+    Choose the controller's QoS reliability so that it is matched with the sim's topics.
+
+    The controllers (:class:`shaftbeam_ros.step_commander.CommandNode`) use one
+    ``qos_reliability`` for their joint_states / beam_root_wrench subscriptions and their
+    joint_command publisher.  A reliable subscription is never matched with a best-effort
+    publisher, so: the controller subscribes best effort if the sim publishes its state best
+    effort, and it publishes reliable if the sim subscribes to commands reliable.  When
+    both are asked (``state_qos_reliability: best_effort`` with ``command_qos_reliability:
+    reliable``), or the scenario sets a controller ``qos_reliability`` that cannot be
+    matched, the scenario is refused: such a run would wait forever for its first state.
+
+    Parameters
+    ----------
+    values : dict
+        Every sim_node parameter of the scenario.
+    controller : str
+        Controller type ('none' for no controller).
+    parameters : dict
+        The controller's parameters (``qos_reliability`` may be among them).
+
+    Returns
+    -------
+    str or None
+        'reliable' or 'best_effort' (None without a controller).
+
+    Raises
+    ------
+    ValueError
+        If no controller reliability is matched with both of the sim's QoS settings.
+
+    """
+    if controller == 'none':
+        return None
+    state = values['state_qos_reliability']
+    command = values['command_qos_reliability']
+    chosen = parameters.get('qos_reliability')
+    if chosen is None:
+        if state == 'best_effort' and command == 'reliable':
+            raise ValueError(
+                "sim.state_qos_reliability 'best_effort' needs sim.command_qos_reliability "
+                "'best_effort' too: the controller has one qos_reliability for joint_states "
+                'and joint_command, and neither choice is matched with both (a reliable '
+                'subscription ignores a best-effort publisher, a best-effort publisher is '
+                'ignored by a reliable subscription), so the run would never start')
+        return 'best_effort' if state == 'best_effort' else 'reliable'
+    if chosen not in ('reliable', 'best_effort'):
+        raise ValueError("controller.parameters.qos_reliability must be 'reliable' or "
+                         f"'best_effort', got {chosen!r}")
+    if chosen == 'reliable' and state == 'best_effort':
+        raise ValueError("controller.parameters.qos_reliability 'reliable' never receives the "
+                         "sim's best-effort joint_states (sim.state_qos_reliability): use "
+                         "'best_effort' or leave it out")
+    if chosen == 'best_effort' and command == 'reliable':
+        raise ValueError("controller.parameters.qos_reliability 'best_effort' publishes "
+                         "joint_command best effort, which the sim's reliable subscription "
+                         "(sim.command_qos_reliability) ignores: use 'reliable' or leave it "
+                         'out')
+    return chosen
 
 
 def _mapping(data, key, allowed=None):
@@ -279,6 +354,7 @@ def from_mapping(data):
                    duration=_positive('duration', data.get('duration', 1.0)),
                    controller=ctype, controller_parameters=dict(cpar), storage=storage,
                    source=dict(data))
+    controller_qos(values, ctype, cpar)     # QoS the controller cannot be matched with
     scn.config                   # inconsistent model sets are rejected here
     scn.initial_state()          # and K = 0 with q_s != 0
     return scn
