@@ -89,7 +89,7 @@ STATE_TOPICS = ('joint_states', 'beam_root_wrench', 'clock')
 _INTEGER_PARAMS = {'qos_depth'}
 DEFAULT_WATCHDOG = 5.0            # [s] without a new joint_states before the run is failed
 CONNECT_TIMEOUT = 60.0            # [s] for the controller to be matched with the graph
-CONTROLLER_STOP_TIMEOUT = 8.0     # [s] after SIGINT before the controller is killed
+CONTROLLER_STOP_TIMEOUT = 5.0     # [s] after SIGINT before the controller is killed
 DRAIN_TIMEOUT = 20.0              # [s] for the recorder to receive what was published
 
 #: Set by SIGINT / SIGTERM: the run stops in order whatever it is doing.
@@ -585,6 +585,7 @@ class _Experiment:
                     return all(rec.received.get('/' + k, 0) >= n
                                for k, n in self._published().items())
                 _wait(drained, DRAIN_TIMEOUT, stoppable=False)
+            self._mark_interrupted()
             self._compare()
             text = json.dumps(res, sort_keys=True, default=str)
             writer.set_custom_data('result', text)
@@ -620,9 +621,12 @@ class _Experiment:
                 self.proc.wait()
             if self.tmp is not None:
                 shutil.rmtree(self.tmp, ignore_errors=True)
-            res['interrupted'] = bool(_SIGNALS) or res['interrupted']
-            if _SIGNALS:
-                res['interrupted_in'] = _SIGNALS[0][1]
+            self._mark_interrupted()            # a signal while closing counts too
+
+    def _mark_interrupted(self):
+        if _SIGNALS:
+            self.result['interrupted'] = True
+            self.result['interrupted_in'] = _SIGNALS[0][1]
 
     def _stop_sim(self):
         sim = self.sim
@@ -815,9 +819,11 @@ def summary(result):
         lines.append(f"  controller answered {c['answered']} of {c['states']} states "
                      f"({100 * c['answered_fraction']:.1f} %), longest gap "
                      f"{1e3 * c['longest_gap_s']:.1f} ms")
-    elif c:
+    elif c and c['trigger'] != 'state':
         lines.append(f"  controller: trigger {c['trigger']} (answered fraction not "
                      'measured)')
+    elif c:
+        lines.append('  controller: no state to answer')
     lines.append(f"  bag {r['bag']} (result in metadata custom_data 'result')")
     return '\n'.join(lines)
 

@@ -24,6 +24,7 @@ the shear-feedback improvement measured from the recorded data.
 import json
 import math
 import os
+import re
 import signal
 import sqlite3
 import subprocess
@@ -46,12 +47,52 @@ from shaftbeam_ros.model import OUTPUT_NAMES  # noqa: E402
 pytestmark = pytest.mark.ros
 
 
-def _run(args, timeout=120):
-    p = subprocess.run([sys.executable, '-m', 'shaftbeam_ros.experiment', *args],
-                       env=child_env(), capture_output=True, text=True, timeout=timeout)
+def _env(tmp):
+    """child_env with TMPDIR a fresh folder of the test (checked empty afterwards)."""
+    tmp.mkdir(exist_ok=True)
+    return child_env({'TMPDIR': str(tmp)})
+
+
+def _run(args, tmp_path, timeout=120):
+    tmp = tmp_path / 'tmpdir'
+    p = subprocess.run([sys.executable, '-m', 'shaftbeam_ros.experiment', '--json', *args],
+                       env=_env(tmp), capture_output=True, text=True, timeout=timeout)
     lines = [ln for ln in p.stdout.splitlines() if ln.startswith('{')]
     result = json.loads(lines[-1]) if lines else None
+    assert os.listdir(tmp) == [], 'experiment left files in its temp folder'
     return p.returncode, result, p.stdout + p.stderr
+
+
+def _stamps(msgs, topic):
+    return [m[1].header.stamp.sec * 10 ** 9 + m[1].header.stamp.nanosec
+            for m in msgs.get(topic, [])]
+
+
+def check_stops_at_duration(msgs, result, duration, rate, lockstep):
+    """
+    The bag covers [0, duration] with every control period, and no state after it.
+
+    The expected periods come from the scenario (duration x rate; lockstep adds the
+    initial state at t = 0); the answered fraction and the longest gap are recomputed from
+    the bag and compared with the result.
+    """
+    st = sorted(set(_stamps(msgs, '/joint_states')))
+    period = round(1e9 / rate)
+    n = int(math.floor(duration * rate + 1e-9))
+    want = list(range(0 if lockstep else period, n * period + 1, period))
+    assert st == want, (len(st), len(want), st[-3:], want[-3:])
+    assert max(_stamps(msgs, '/joint_states')) <= round(duration * 1e9)
+    assert sorted(set(_stamps(msgs, '/beam_root_wrench'))) == want
+    cmd = set(_stamps(msgs, '/joint_command'))
+    assert max(cmd) <= round(duration * 1e9), 'a command after duration was recorded'
+    answered = [s for s in st if s in cmd]
+    marks = [st[0]] + answered + [st[-1]]
+    gap = max(b - a for a, b in zip(marks, marks[1:])) / 1e9
+    c = result['controller']
+    assert c['answered'] == len(answered) and c['states'] == len(st)
+    assert c['longest_gap_s'] == pytest.approx(gap, abs=1e-12)
+    assert result['expected']['joint_states'] == len(want) and result['counts_match']
+    return len(answered) / len(st), gap, cmd
 
 
 def read_mcap(path):
@@ -82,9 +123,13 @@ def read_sqlite(path):
 
 
 def check_counts_and_order(msgs, result):
-    """Bag counts == published counts; receive and header times monotonic."""
+    """Bag counts + those stamped after duration == published; times monotonic."""
     counts = {k.lstrip('/'): len(v) for k, v in msgs.items()}
+    after = result.get('after_duration', {})
     for topic, n in result['published'].items():
+        assert counts.get(topic, 0) + after.get(topic, 0) == n, (topic, counts.get(topic, 0),
+                                                                 after.get(topic, 0), n)
+    for topic, n in result['recorded'].items():
         assert counts.get(topic, 0) == n, (topic, counts.get(topic, 0), n)
     for topic, lst in msgs.items():
         ts = np.array([m[0] for m in lst], dtype=np.int64)
@@ -97,11 +142,18 @@ def check_counts_and_order(msgs, result):
 
 def test_paper_step_lockstep_matches_offline_model(tmp_path, ros_domain):
     bag = str(tmp_path / 'fig6')
-    code, result, out = _run(['paper_fig6', '--out', bag, '--duration', '5'])
+    code, result, out = _run(['paper_fig6', '--out', bag, '--duration', '5'], tmp_path)
     assert code == 0, out
     msgs = read_mcap(bag)
     counts = check_counts_and_order(msgs, result)
     print(f"published {result['published']}\nin the bag (mcap reader) {counts}")
+    frac, gap, _ = check_stops_at_duration(msgs, result, 5.0, 100.0, lockstep=True)
+    assert frac == 1.0 and gap == pytest.approx(0.01, abs=1e-12)   # lockstep: every state
+    # /rosout recorded from the start: the controller's and the sim's start-up lines
+    names = {m[1].name for m in msgs.get('/rosout', [])}
+    assert {'step_commander', 'sim_node'} <= names, names
+    assert msgs.get('/parameter_events'), 'no parameter events recorded'
+    assert 'complete' in out and 'joint_states 501 / 501' in out      # the human summary
     scn = scenario.load('paper_fig6')
     p = scn.params
     d = bag_data.load(bag)
@@ -131,8 +183,11 @@ def test_paper_step_lockstep_matches_offline_model(tmp_path, ros_domain):
 def test_sqlite3_storage_counts(tmp_path, ros_domain):
     bag = str(tmp_path / 'free')
     code, result, out = _run(['paper_fig12_K1', '--out', bag, '--duration', '2',
-                              '--storage', 'sqlite3'])
+                              '--storage', 'sqlite3', '--quiet'], tmp_path)
     assert code == 0, out
+    assert [ln for ln in out.splitlines() if not ln.startswith('[')] == \
+        [json.dumps(result, sort_keys=True)], '--quiet prints only the JSON (and ROS logs)'
+    check_stops_at_duration(read_sqlite(bag), result, 2.0, 100.0, lockstep=True)
     assert bag_io.storage_file(bag).endswith('.db3')
     msgs = read_sqlite(bag)
     counts = check_counts_and_order(msgs, result)
@@ -145,9 +200,16 @@ def test_shear_feedback_suppresses_vibration_in_real_time(tmp_path, ros_domain):
     res = {}
     for name in ('shear_feedback_off', 'shear_feedback_on'):
         bag = str(tmp_path / name)
-        code, result, out = _run([name, '--out', bag])
+        code, result, out = _run([name, '--out', bag, '--progress'], tmp_path)
         assert code == 0, out
-        check_counts_and_order(read_mcap(bag), result)
+        msgs = read_mcap(bag)
+        check_counts_and_order(msgs, result)
+        frac, gap, cmd = check_stops_at_duration(msgs, result, 4.0, 1000.0, lockstep=False)
+        # no open-loop tail: the controller ran until the last state of the bag
+        assert max(cmd) >= 4_000_000_000 - round(gap * 1e9), (max(cmd), gap)
+        assert re.search(r'sim [0-9.]+ / 4 s, [0-9]+ states', out), 'no progress line'
+        print(f'{name}: controller answered {100 * frac:.1f} % of the states, longest gap '
+              f'{gap * 1e3:.1f} ms, last command at {max(cmd) / 1e9:.3f} s')
         d = bag_data.load(bag)
         assert d.scenario['sim_parameters']['realtime_factor'] == 1.0
         assert not d.scenario['sim_parameters']['lockstep']
@@ -172,9 +234,11 @@ def test_shear_feedback_suppresses_vibration_in_real_time(tmp_path, ros_domain):
 
 def test_sigint_leaves_readable_bag(tmp_path, ros_domain):
     bag = str(tmp_path / 'cut')
+    tmp = tmp_path / 'tmpdir'
     proc = subprocess.Popen([sys.executable, '-m', 'shaftbeam_ros.experiment',
-                             'shear_feedback_off', '--out', bag, '--duration', '60'],
-                            env=child_env(), stdout=subprocess.PIPE,
+                             'shear_feedback_off', '--out', bag, '--duration', '60',
+                             '--json'],
+                            env=_env(tmp), stdout=subprocess.PIPE,
                             stderr=subprocess.DEVNULL, text=True)
     try:
         end = time.monotonic() + 60
@@ -202,4 +266,99 @@ def test_sigint_leaves_readable_bag(tmp_path, ros_domain):
     print(f'after SIGINT: {counts} readable, last joint_states at sim time '
           f'{t_last.sec + 1e-9 * t_last.nanosec:.3f} s; metadata custom_data has the result')
     assert counts['joint_states'] > 1000
+    assert result['counts_match'] and result['interrupted_in'] == 'run'
     assert json.loads(bag_io.custom_data(bag)['result'])['interrupted'] is True
+    assert os.listdir(tmp) == []
+
+
+LOCKSTEP = ('name: t\npreset: paper_fig6\nduration: {d}\n'
+            'sim: {{lockstep: true, physics_rate_hz: 1000, publish_rate_hz: 1000{sim}}}\n'
+            '{ctrl}')
+STEP = 'controller: {type: step_commander, parameters: {step_value: 0.5%s}}\n'
+
+
+def test_best_effort_state_qos_runs_or_is_refused(tmp_path, ros_domain):
+    # best-effort state with the default reliable command subscription: no controller QoS
+    # is matched with both, so the scenario is refused before anything starts
+    f = tmp_path / 'be.yaml'
+    f.write_text(LOCKSTEP.format(d=1.0, sim=', state_qos_reliability: best_effort',
+                                 ctrl=STEP % ''))
+    code, result, out = _run([str(f), '--out', str(tmp_path / 'refused')], tmp_path)
+    errors = [ln for ln in out.splitlines() if ln.startswith('experiment: error:')]
+    print(errors)
+    assert code == 2 and len(errors) == 1 and 'state_qos_reliability' in errors[0]
+    assert not (tmp_path / 'refused').exists()
+    # a controller told to subscribe reliable cannot hear it either: refused
+    f.write_text(LOCKSTEP.format(d=1.0, sim=', state_qos_reliability: best_effort, '
+                                 'command_qos_reliability: best_effort',
+                                 ctrl=STEP % ', qos_reliability: reliable'))
+    code, _, out = _run([str(f), '--out', str(tmp_path / 'refused')], tmp_path)
+    assert code == 2 and 'qos_reliability' in out, out
+    # best effort both ways: the controller and the recorder follow, the run completes
+    f.write_text(LOCKSTEP.format(d=1.0, sim=', state_qos_reliability: best_effort, '
+                                 'command_qos_reliability: best_effort', ctrl=STEP % ''))
+    bag = str(tmp_path / 'be')
+    code, result, out = _run([str(f), '--out', bag], tmp_path)
+    assert code == 0, out
+    msgs = read_mcap(bag)
+    check_counts_and_order(msgs, result)
+    frac, _, _ = check_stops_at_duration(msgs, result, 1.0, 1000.0, lockstep=True)
+    assert frac == 1.0
+    with open(os.path.join(bag, 'metadata.yaml'), encoding='utf-8') as fh:
+        meta = fh.read()
+    assert 'best_effort' in meta or 'reliability: 2' in meta, 'offered QoS not stored'
+
+
+def test_watchdog_ends_a_run_that_does_not_advance(tmp_path, ros_domain):
+    # lockstep without a controller: nothing answers the initial state, sim time stays 0
+    f = tmp_path / 'stuck.yaml'
+    f.write_text(LOCKSTEP.format(d=600.0, sim='', ctrl=''))
+    bag = str(tmp_path / 'stuck')
+    code, result, out = _run([str(f), '--out', bag, '--watchdog', '1.5'], tmp_path)
+    errors = [ln for ln in out.splitlines() if ln.startswith('experiment: error:')]
+    print(errors)
+    assert code == 1 and len(errors) == 1 and 'Traceback' not in out, out[-3000:]
+    assert 'no new joint_states for 1.5 s at sim time 0.000 s' in errors[0]
+    assert "controller 'none'" in errors[0]
+    assert result['watchdog'] and not result['counts_match']
+    assert result['expected']['joint_states'] == 600_001
+    msgs = read_mcap(bag)                                 # closed and readable
+    check_counts_and_order(msgs, result)
+    assert set(_stamps(msgs, '/joint_states')) == {0}
+    assert json.loads(bag_io.custom_data(bag)['result'])['watchdog'] is True
+
+
+def test_sigint_while_the_controller_connects(tmp_path, ros_domain):
+    # the controller blocks reading its sequence_file (a FIFO nobody writes): it never
+    # connects, so the signal certainly arrives during the connect phase
+    fifo = tmp_path / 'seq.fifo'
+    os.mkfifo(fifo)
+    f = tmp_path / 'hang.yaml'
+    f.write_text(LOCKSTEP.format(d=1.0, sim='', ctrl=STEP % f', sequence_file: {fifo}'))
+    bag = str(tmp_path / 'connect')
+    tmp = tmp_path / 'tmpdir'
+    proc = subprocess.Popen([sys.executable, '-m', 'shaftbeam_ros.experiment', str(f),
+                             '--out', bag, '--json', '--progress'], env=_env(tmp),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        end = time.monotonic() + 60
+        while time.monotonic() < end:
+            line = proc.stderr.readline()
+            if 'waiting for step_commander to connect' in line or not line:
+                break
+        assert 'waiting' in line, 'experiment did not reach the connect phase'
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    print(f'exit {proc.returncode}; {err.strip()[-300:]}')
+    assert proc.returncode == 130 and 'Traceback' not in err, err[-3000:]
+    result = json.loads([ln for ln in out.splitlines() if ln.startswith('{')][-1])
+    assert result['interrupted'] and result['interrupted_in'] == 'controller connect'
+    assert not result['counts_match']                     # no state: never a match
+    meta = json.loads(bag_io.custom_data(bag)['result'])
+    assert meta['interrupted_in'] == 'controller connect'
+    msgs = read_mcap(bag)                                 # closed and readable
+    assert '/experiment/scenario' in msgs and '/joint_states' not in msgs
+    assert os.listdir(tmp) == []

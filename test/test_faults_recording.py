@@ -47,9 +47,10 @@ LOCKSTEP_1K = ('name: fast\npreset: paper_fig6\ncommand_mode: position\nduration
                'record: {{storage: {storage}}}\n')
 
 
-def _experiment(args):
-    return subprocess.Popen([sys.executable, '-m', 'shaftbeam_ros.experiment', *args],
-                            env=child_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+def _experiment(args, tmp=None):
+    env = child_env({'TMPDIR': str(tmp)} if tmp is not None else None)
+    return subprocess.Popen([sys.executable, '-m', 'shaftbeam_ros.experiment', '--json',
+                             *args], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, cwd=str(REPO))
 
 
@@ -89,8 +90,10 @@ def test_signal_during_experiment_leaves_a_closed_readable_bag(ros_domain, tmp_p
     scn.write_text(LOCKSTEP_1K.format(d=600.0, storage=storage))
     bag = tmp_path / 'bag'
     name = signal.Signals(sig).name
+    tmp = tmp_path / 'tmpdir'
+    tmp.mkdir()
     with case('recording', f'{name} during a lockstep experiment ({storage})') as row:
-        proc = _experiment([str(scn), '--out', str(bag)])
+        proc = _experiment([str(scn), '--out', str(bag)], tmp)
         try:
             assert _wait_running(proc), 'experiment did not start'
             time.sleep(1.0)                              # let it record for a while
@@ -104,8 +107,10 @@ def test_signal_during_experiment_leaves_a_closed_readable_bag(ros_domain, tmp_p
         result = _result(out)
         msgs = read_mcap(str(bag)) if storage == 'mcap' else read_sqlite(str(bag))
         counts, t_last = _check_bag(msgs, result, 1_000_000)
-        missing = {k: n - counts.get(k, 0) for k, n in result['published'].items()
-                   if n != counts.get(k, 0)}
+        after = result.get('after_duration', {})
+        missing = {k: n - counts.get(k, 0) - after.get(k, 0)
+                   for k, n in result['published'].items()
+                   if n != counts.get(k, 0) + after.get(k, 0)}
         row.outcome = (f'exit {proc.returncode} after {dt:.1f} s; bag closed and readable, '
                        f"{counts['joint_states']} states to sim time {t_last:.3f} s, all "
                        f'published messages in it ({sum(counts.values())}); metadata has '
@@ -114,6 +119,7 @@ def test_signal_during_experiment_leaves_a_closed_readable_bag(ros_domain, tmp_p
         assert 'Traceback' not in err, err[-2000:]
         assert result['interrupted'] and result['counts_match'] and not missing, missing
         assert json.loads(bag_io.custom_data(str(bag))['result'])['interrupted'] is True
+        assert os.listdir(tmp) == [], 'the temp folder is not empty'
         fault_report.lost(f'bag ({name})', sum(max(v, 0) for v in missing.values()))
         fault_report.checked(sum(result['published'].values()))
 
