@@ -70,7 +70,7 @@ def _stamps(msgs, topic):
 
 def check_stops_at_duration(msgs, result, duration, rate, lockstep):
     """
-    The bag covers [0, duration] with every control period, and no state after it.
+    Check that the bag covers [0, duration] with every control period, none after it.
 
     The expected periods come from the scenario (duration x rate; lockstep adds the
     initial state at t = 0); the answered fraction and the longest gap are recomputed from
@@ -362,3 +362,45 @@ def test_sigint_while_the_controller_connects(tmp_path, ros_domain):
     msgs = read_mcap(bag)                                 # closed and readable
     assert '/experiment/scenario' in msgs and '/joint_states' not in msgs
     assert os.listdir(tmp) == []
+
+
+def test_expected_periods_and_answered_fraction_against_brute_force():
+    from shaftbeam_ros.experiment import command_stats, periods_up_to, stamp_ns
+    for phys, spp in ((1000, 1), (1000, 10), (3, 1), (7, 3), (100000, 7)):
+        stamps = [k * spp * 10 ** 9 // phys for k in range(1, 400)]   # sim_core's formula
+        for t in (0, 1, stamps[0] - 1, stamps[0], stamps[5] + 1, stamps[-2], stamps[-1]):
+            assert periods_up_to(t, phys, spp) == sum(s <= t for s in stamps), (phys, spp, t)
+    ms = 1_000_000
+    st = [0, ms, 2 * ms, 3 * ms, 4 * ms, 5 * ms]
+    c = command_stats(st + [0], [0, ms, 4 * ms, 99 * ms])    # 2 and 3 ms unanswered, 5 too
+    assert (c['answered'], c['states']) == (3, 6) and c['answered_fraction'] == 0.5
+    assert c['longest_gap_s'] == pytest.approx(3e-3)          # from 1 ms to 4 ms
+    assert command_stats(st, st)['longest_gap_s'] == pytest.approx(1e-3)
+    assert command_stats([], [1])['answered_fraction'] is None
+    cdr = bytes([0, 1, 0, 0]) + (7).to_bytes(4, 'little') + (5).to_bytes(4, 'little')
+    assert stamp_ns(cdr) == 7 * 10 ** 9 + 5 and stamp_ns(cdr[:10]) is None
+
+
+@pytest.mark.parametrize('state, command, ctrl, want', [
+    ('reliable', 'reliable', None, 'reliable'),
+    ('reliable', 'best_effort', None, 'reliable'),
+    ('best_effort', 'best_effort', None, 'best_effort'),
+    ('best_effort', 'reliable', None, 'state_qos_reliability'),
+    ('best_effort', 'best_effort', 'reliable', 'never receives'),
+    ('reliable', 'reliable', 'best_effort', 'ignores'),
+    ('reliable', 'best_effort', 'best_effort', 'best_effort'),
+])
+def test_controller_qos_is_matched_or_refused(state, command, ctrl, want):
+    # DDS rule: a reliable reader never matches a best-effort writer; all else matches
+    text = ('name: q\npreset: paper_fig6\nsim: {state_qos_reliability: %s, '
+            'command_qos_reliability: %s}\ncontroller: {type: step_commander%s}\n'
+            % (state, command, '' if ctrl is None else
+               ', parameters: {qos_reliability: %s}' % ctrl))
+    if want in ('reliable', 'best_effort'):
+        q = scenario.load(text).controller_qos_reliability
+        assert q == want
+        assert not (q == 'reliable' and state == 'best_effort')      # it hears the sim
+        assert not (q == 'best_effort' and command == 'reliable')    # the sim hears it
+    else:
+        with pytest.raises(ValueError, match=want):
+            scenario.load(text)
