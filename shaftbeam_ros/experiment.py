@@ -89,7 +89,7 @@ STATE_TOPICS = ('joint_states', 'beam_root_wrench', 'clock')
 _INTEGER_PARAMS = {'qos_depth'}
 DEFAULT_WATCHDOG = 5.0            # [s] without a new joint_states before the run is failed
 CONNECT_TIMEOUT = 60.0            # [s] for the controller to be matched with the graph
-CONTROLLER_STOP_TIMEOUT = 5.0     # [s] after SIGINT before the controller is killed
+CONTROLLER_STOP_TIMEOUT = 5.0     # [s] after SIGTERM before the controller is killed
 DRAIN_TIMEOUT = 20.0              # [s] for the recorder to receive what was published
 
 #: Set by SIGINT / SIGTERM: the run stops in order whatever it is doing.
@@ -661,7 +661,9 @@ class _Experiment:
         if self.trigger != 'state':
             rec.close_commands()          # timer commands after the sim stopped: not recorded
         if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
+            # SIGTERM, not SIGINT: the controllers treat both alike, but a controller still
+            # starting (no handler yet) dies silently on SIGTERM, with a traceback on SIGINT
+            proc.send_signal(signal.SIGTERM)
         try:
             out, _ = proc.communicate(timeout=CONTROLLER_STOP_TIMEOUT)
         except subprocess.TimeoutExpired:
