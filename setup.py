@@ -42,15 +42,15 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'sim_node = shaftbeam_ros.sim_node:main',
-            'reproduce_paper = shaftbeam_ros.reproduce_paper:main',
-            'step_commander = shaftbeam_ros.step_commander:main',
-            'pd_controller = shaftbeam_ros.pd_controller:main',
-            'shear_feedback_controller = shaftbeam_ros.shear_feedback_controller:main',
-            'experiment = shaftbeam_ros.experiment:main',
-            'plot_bag = shaftbeam_ros.plot_bag:main',
-            'fidelity_report = shaftbeam_ros.fidelity_report:main',
-            'hardware_report = shaftbeam_ros.hardware_report:main',
+            'sim_node = shaftbeam_ros.ros.sim_node:main',
+            'reproduce_paper = shaftbeam_ros.tools.reproduce_paper:main',
+            'step_commander = shaftbeam_ros.ros.controllers.step_commander:main',
+            'pd_controller = shaftbeam_ros.ros.controllers.pd_controller:main',
+            'shear_feedback_controller = shaftbeam_ros.ros.controllers.shear_feedback_controller:main',  # noqa: E501
+            'experiment = shaftbeam_ros.ros.experiment:main',
+            'plot_bag = shaftbeam_ros.tools.plot_bag:main',
+            'fidelity_report = shaftbeam_ros.tools.fidelity_report:main',
+            'hardware_report = shaftbeam_ros.tools.hardware_report:main',
         ],
     },
 )

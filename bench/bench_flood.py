@@ -165,7 +165,7 @@ def run_scenario(name, run, domain, pythonpath, duration, log_dir):
     watch = Watch(domain)
     log = open(os.path.join(log_dir, f'flood_{name}{run}_sim.log'), 'w')
     # cwd too: ``python -m`` puts it first on sys.path
-    sim = subprocess.Popen([sys.executable, '-m', 'shaftbeam_ros.sim_node'] + SIM_ARGS,
+    sim = subprocess.Popen([sys.executable, '-m', 'shaftbeam_ros.ros.sim_node'] + SIM_ARGS,
                            cwd=pythonpath, env=_env(domain, pythonpath), stdout=log,
                            stderr=subprocess.STDOUT, start_new_session=True)
     sender = None

@@ -32,7 +32,7 @@ lockstep raw, bare msg, bare raw):
   (what a plain rclpy controller does); the baseline echoes message objects.
 - ``raw``: the controller takes joint_states as CDR bytes (``raw=True``), reads the stamp,
   position[0] and position[2] with :class:`wire.StampPositions`, and publishes the command
-  as bytes from :class:`shaftbeam_ros.cdr.JointStateWriter` (same topic, type, QoS, law);
+  as bytes from :class:`shaftbeam_ros.ros.cdr.JointStateWriter` (same topic, type, QoS, law);
   the baseline echoes and answers bytes (sim_node itself always uses CDR bytes).
 
 Run: ``python bench/bench_lockstep.py [--quick] [--wires msg,raw]`` (prints JSON).
@@ -95,7 +95,7 @@ def child_answer(a):
 
     raw = a.wire == 'raw'
     if raw:
-        from shaftbeam_ros.cdr import JointStateWriter
+        from shaftbeam_ros.ros.cdr import JointStateWriter
         from wire import StampPositions
         read = StampPositions((0, 2)).read
         pack = JointStateWriter(['motor']).pack      # position, velocity, effort of 'motor'
@@ -144,7 +144,7 @@ def run_loop(duration, domain, logdir, name, rate=1000, executor='events', sim_e
     here = os.path.dirname(os.path.abspath(__file__))
     wfile = os.path.join(logdir, f'window_{name}.txt')
     extra = ['-p', f'executor:={sim_executor}'] if sim_executor else []
-    sim = Child(['python', '-m', 'shaftbeam_ros.sim_node', '--ros-args', '-p',
+    sim = Child(['python', '-m', 'shaftbeam_ros.ros.sim_node', '--ros-args', '-p',
                  'lockstep:=true', '-p', f'physics_rate_hz:={rate}', '-p',
                  f'publish_rate_hz:={rate}', '-p', 'command_timeout:=0.0', *extra],
                 domain, os.path.join(logdir, f'{name}_sim.log'))

@@ -22,7 +22,7 @@ tau 0..600, sampled every dtau = 0.01, this measures side by side, case by case:
 - ``zoh``: the package's exact zero-order hold (ShaftBeamModel + ZohStepper.run_constant,
   the states q_s = psi / phi_s and q_b only);
 - ``paper_step_response``: the public API, which also forms all 19 outputs;
-- ``batch``: all 15 cases at once with :func:`shaftbeam_ros.sweep.step_series` (the same
+- ``batch``: all 15 cases at once with :func:`shaftbeam_ros.sim.sweep.step_series` (the same
   exact ZOH, batched; time per case = total / 15);
 - ``rk45``: scipy solve_ivp RK45 at its default tolerances on eq. (32) as printed;
 - ``dop853``: the reference, solve_ivp DOP853 at rtol 1e-12, atol 1e-14 on the same equations.
@@ -40,11 +40,11 @@ import time
 from common import emit, summary  # noqa: I100  (bench-local module, sets sys.path)
 import numpy as np
 from scipy.integrate import quad, solve_ivp
-from shaftbeam_ros import modal
-from shaftbeam_ros.integrate import paper_step_response, ZohStepper
-from shaftbeam_ros.model import ShaftBeamModel
-from shaftbeam_ros.params import PAPER_CASES, PAPER_FREE_CASES, paper_params, ServoParams
-from shaftbeam_ros.sweep import _shaft_root, single_threaded_blas, step_series
+from shaftbeam_ros.physics import modal
+from shaftbeam_ros.physics.paper_model import ShaftBeamModel
+from shaftbeam_ros.physics.params import PAPER_CASES, PAPER_FREE_CASES, paper_params, ServoParams
+from shaftbeam_ros.sim.integrate import paper_step_response, ZohStepper
+from shaftbeam_ros.sim.sweep import _shaft_root, single_threaded_blas, step_series
 
 SERVO = ServoParams(0.06, 0.7)
 THETA_MAX = math.pi / 2

@@ -67,7 +67,7 @@ class _Tee(list):
 
 def _bench_sim_class():
     """Return a SimNode subclass that keeps every loop sample the node computes."""
-    from shaftbeam_ros.sim_node import SimNode
+    from shaftbeam_ros.ros.sim_node import SimNode
 
     class BenchSimNode(SimNode):
         def __init__(self, **kw):
@@ -98,7 +98,7 @@ def child_sim(a):
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     import rclpy
     from rclpy.signals import SignalHandlerOptions
-    from shaftbeam_ros.sim_node import make_executor
+    from shaftbeam_ros.ros.sim_node import make_executor
     stop = threading.Event()
     rclpy.init(args=['--ros-args', *a.ros_args], signal_handler_options=SignalHandlerOptions.NO)
     install_sigint_stop(stop)
@@ -244,8 +244,8 @@ def child_proto(a):
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rclpy.signals import SignalHandlerOptions
     from sensor_msgs.msg import JointState
-    from shaftbeam_ros.params import paper_params
-    from shaftbeam_ros.sim_core import JOINT_NAMES, NS_PER_S, SimConfig, Simulator
+    from shaftbeam_ros.physics.params import paper_params
+    from shaftbeam_ros.sim.core import JOINT_NAMES, NS_PER_S, SimConfig, Simulator
     stop = threading.Event()
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     install_sigint_stop(stop)
@@ -441,8 +441,8 @@ def child_micro(a):
     from geometry_msgs.msg import WrenchStamped
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
-    from shaftbeam_ros.params import paper_params
-    from shaftbeam_ros.sim_core import JOINT_NAMES, SimConfig, Simulator
+    from shaftbeam_ros.physics.params import paper_params
+    from shaftbeam_ros.sim.core import JOINT_NAMES, SimConfig, Simulator
     rclpy.init()
     node = rclpy.create_node('bench_micro')
     qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,

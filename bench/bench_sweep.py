@@ -17,7 +17,7 @@ Benchmark 5: a 10,000-case (K, mu_b, mu_s) sweep of the paper's servo step.
 
 Peak |psi| (shaft twist at the disk [rad]) and peak |q_b| (beam tip deflection over l_b
 [-]) over tau 0..600 sampled every dtau = 0.01, for a 25 x 16 x 25 grid (K log-spaced
-0.01..100, mu_b 0.05..0.8, mu_s 0.02..0.5), with :func:`shaftbeam_ros.sweep.peak_sweep`.
+0.01..100, mu_b 0.05..0.8, mu_s 0.02..0.5), with :func:`shaftbeam_ros.sim.sweep.peak_sweep`.
 Measured in the same run: the per-case baseline (paper_step_response in a loop), 1 and 2
 worker processes, the cost of each stage, scaling with the number of cases and with the
 horizon, and whether dtau = 0.01 resolves the peaks (against dtau = 0.001).
@@ -31,9 +31,9 @@ import time
 
 from common import emit  # noqa: I100  (bench-local module, sets sys.path)
 import numpy as np
-from shaftbeam_ros import sweep
-from shaftbeam_ros.integrate import paper_step_response
-from shaftbeam_ros.params import PAPER_CASES, paper_params, ServoParams
+from shaftbeam_ros.physics.params import PAPER_CASES, paper_params, ServoParams
+from shaftbeam_ros.sim import sweep
+from shaftbeam_ros.sim.integrate import paper_step_response
 
 SERVO = ServoParams(0.06, 0.7)
 

@@ -32,8 +32,8 @@ import os
 import time
 
 from common import CpuMeter, emit, period_stats, summary  # noqa: I100  (sets sys.path)
-from shaftbeam_ros.params import paper_params
-from shaftbeam_ros.sim_core import SimConfig, Simulator
+from shaftbeam_ros.physics.params import paper_params
+from shaftbeam_ros.sim.core import SimConfig, Simulator
 
 _PR_SET_TIMERSLACK = 29
 

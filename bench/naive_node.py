@@ -38,8 +38,8 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from shaftbeam_ros.params import paper_params
-from shaftbeam_ros.sim_core import JOINT_NAMES, NS_PER_S, SimConfig, Simulator
+from shaftbeam_ros.physics.params import paper_params
+from shaftbeam_ros.sim.core import JOINT_NAMES, NS_PER_S, SimConfig, Simulator
 
 
 class NaiveSim(Node):

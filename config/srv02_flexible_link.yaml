@@ -1,7 +1,7 @@
 # Quanser SRV02 rotary servo (high gear) with the Quanser rotary flexible link.
-# Physical SI parameters (names of shaftbeam_ros.params.PhysicalParams) and the DC-motor /
-# amplifier keys of shaftbeam_ros.dc_motor.PARAMETER_KEYS.  Built by
-# shaftbeam_ros.dc_motor.srv02_flexible_link_params() and srv02_motor(); test_dc_motor.py
+# Physical SI parameters (names of shaftbeam_ros.physics.params.PhysicalParams) and the DC-motor /
+# amplifier keys of shaftbeam_ros.physics.dc_motor.PARAMETER_KEYS.  Built by
+# shaftbeam_ros.physics.dc_motor.srv02_flexible_link_params() and srv02_motor(); test_dc_motor.py
 # checks this file against them.  Sources (docs/hardware.md, "References"):
 #   [SRV02]  Quanser, SRV02 User Manual v1.0, Tables 3.1-3.3.
 #   [CFG]    Quanser, config_srv02.m (SRV02 courseware setup script, 2007).
@@ -30,7 +30,7 @@ sim_node:
     J_m: 0.002042233881     # kg m^2, eta_g K_g^2 (J_rotor + J_tach) + J_24 + 2 J_72 with
                             # J_rotor = 3.90e-7, J_tach = 7.06e-8 [SRV02 Table 3.1],
                             # 24- and 72-tooth gears [SRV02 Table 3.2, CFG]
-    # -- DC motor, gearbox, amplifier (shaftbeam_ros.dc_motor); used with
+    # -- DC motor, gearbox, amplifier (shaftbeam_ros.physics.dc_motor); used with
     #    -p command_mode:=voltage (joint_command effort / motor_command = armature volts)
     motor_R_m: 2.6          # ohm, armature resistance [SRV02 Table 3.1, CFG]
     motor_L_m: 0.0          # H, neglected as Quanser does (0.18 mH in [SRV02 Table 3.1])
@@ -45,6 +45,6 @@ sim_node:
                             # UPM-2405 amplifier itself gives 24 V) [CFG: VMAX_UPM]
     current_limit: 5.0      # A, UPM-2405 maximum output current [CFG: IMAX_UPM]
                             # (the motor's rated maximum input current is 1 A [SRV02])
-    # -- sensors, opt-in (shaftbeam_ros.sensors): the SRV02-E encoder has
+    # -- sensors, opt-in (shaftbeam_ros.physics.sensors): the SRV02-E encoder has
     #    4096 counts/rev in quadrature [SRV02 Table 3.3, CFG: K_ENC = 2 pi / (4 x 1024)]
     # sensor_encoder_counts_per_rev: 4096

@@ -17,7 +17,7 @@ Shared utilities for cross-process ROS tests (DDS on loopback, a domain per test
 
 Typical use, inside a test that takes the ``ros_domain`` fixture of conftest.py::
 
-    with spawn_node('shaftbeam_ros.sim_node', ['-p', 'lockstep:=true']) as sim, \\
+    with spawn_node('shaftbeam_ros.ros.sim_node', ['-p', 'lockstep:=true']) as sim, \\
             RosClient(ros_domain) as ros:
         states = ros.collect(JointState, 'joint_states')
         ros.wait_for_publishers('joint_states')
@@ -228,7 +228,7 @@ def spawn_node(module, ros_args=(), env=None, args=()):
     Parameters
     ----------
     module : str
-        Module to run, e.g. 'shaftbeam_ros.sim_node'.
+        Module to run, e.g. 'shaftbeam_ros.ros.sim_node'.
     ros_args : sequence of str
         Arguments after ``--ros-args`` (e.g. ['-p', 'lockstep:=true', '-r', '__ns:=/rig1']).
     env : dict, optional

@@ -37,7 +37,7 @@ import numpy as np
 import pytest
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
-from shaftbeam_ros import bag_data, bag_io
+from shaftbeam_ros.bags import bag_data, bag_io
 import yaml
 
 JOINTS = ['motor', 'disk', 'shaft_twist', 'beam_tip']
@@ -185,7 +185,7 @@ SCRIPT = r"""
 import sys, time
 from rclpy.serialization import serialize_message
 from std_msgs.msg import Float64
-from shaftbeam_ros import bag_io
+from shaftbeam_ros.bags import bag_io
 with bag_io.close_on_signals(), bag_io.BagWriter(sys.argv[1], sys.argv[2]) as w:
     w.add_topic('/x', 'std_msgs/msg/Float64')
     k = 0

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-Tests of :mod:`shaftbeam_ros.cdr` against rclpy's own CDR serialisation.
+Tests of :mod:`shaftbeam_ros.ros.cdr` against rclpy's own CDR serialisation.
 
 The reference is ``rclpy.serialization`` (rmw_fastrtps_cpp's Fast CDR; no rclpy.init, no
 DDS).  Its serialiser leaves padding bytes uninitialised and sizes the buffer by its
@@ -39,7 +39,7 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from shaftbeam_ros import cdr
+from shaftbeam_ros.ros import cdr
 from std_msgs.msg import Float64
 
 pytestmark = pytest.mark.timeout(120)

@@ -40,7 +40,7 @@ PKG = 'shaftbeam_ros'
 def _console_scripts():
     """Return {executable: module} as declared in setup.py."""
     text = (REPO / 'setup.py').read_text()
-    found = dict(re.findall(r"'(\w+)\s*=\s*shaftbeam_ros\.(\w+):main'", text))
+    found = dict(re.findall(r"'(\w+)\s*=\s*shaftbeam_ros\.([\w.]+):main'", text))
     assert 'sim_node' in found, 'setup.py declares no sim_node console script'
     return found
 
@@ -96,7 +96,7 @@ def test_every_console_script_resolves_like_ros2_run(install, monkeypatch):
         path = _resolve(install, exe, monkeypatch)
         assert path.is_file(), f'{exe}: {path} does not exist'
         assert os.access(path, os.X_OK), f'{exe}: {path} is not executable'
-        if not (site / PKG / f'{module}.py').is_file():
+        if not (site / PKG).joinpath(*module.split('.')).with_suffix('.py').is_file():
             missing.append(exe)
             continue
         probe = subprocess.run(

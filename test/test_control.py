@@ -20,9 +20,10 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from shaftbeam_ros import control, modal
-from shaftbeam_ros.model import ShaftBeamModel
-from shaftbeam_ros.params import paper_params, ServoParams
+from shaftbeam_ros.control import laws as control
+from shaftbeam_ros.physics import modal
+from shaftbeam_ros.physics.paper_model import ShaftBeamModel
+from shaftbeam_ros.physics.params import paper_params, ServoParams
 
 OMEGA = 40.0
 SERVO = ServoParams(0.3, 0.7)
@@ -113,11 +114,11 @@ def test_law_in_zoh_loop_matches_dop853_and_reaches_target():
     target, t_end, h = 0.3, 6.0, 1e-4
     sol = solve_ivp(rig.rhs, (0.0, t_end), np.zeros(7), method='DOP853', rtol=1e-12,
                     atol=1e-14, args=(target,), dense_output=True)
-    from shaftbeam_ros.integrate import ZohStepper
+    from shaftbeam_ros.sim.integrate import ZohStepper
     stepper = ZohStepper(model, h * OMEGA)
     law = control.ShearFeedbackLaw(g, 'position')
     c, _ = model.output_matrices()
-    from shaftbeam_ros.model import OUTPUT_NAMES
+    from shaftbeam_ros.physics.paper_model import OUTPUT_NAMES
     ishear = OUTPUT_NAMES.index('root_shear')
     fscale = model.output_scales()[ishear]
     x = np.zeros(model.n_states)
@@ -161,8 +162,8 @@ def test_sampled_loop_tends_to_continuous_and_matches_law():
     # the analysed transition matrix is what ShearFeedbackLaw does (delay of 2 periods)
     h, d = 1e-3, 2
     phi = control.discrete_loop(model, g, h, d)
-    from shaftbeam_ros.integrate import zoh_discretize
-    from shaftbeam_ros.model import OUTPUT_NAMES
+    from shaftbeam_ros.physics.paper_model import OUTPUT_NAMES
+    from shaftbeam_ros.sim.integrate import zoh_discretize
     ad, bd = zoh_discretize(model.A, model.B, h * OMEGA)
     c, _ = model.output_matrices()
     ishear = OUTPUT_NAMES.index('root_shear')

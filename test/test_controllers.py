@@ -28,9 +28,9 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
-from shaftbeam_ros.pd_controller import PdController
-from shaftbeam_ros.shear_feedback_controller import ShearFeedbackController
-from shaftbeam_ros.step_commander import StepCommander
+from shaftbeam_ros.ros.controllers.pd_controller import PdController
+from shaftbeam_ros.ros.controllers.shear_feedback_controller import ShearFeedbackController
+from shaftbeam_ros.ros.controllers.step_commander import StepCommander
 
 pytestmark = pytest.mark.ros
 

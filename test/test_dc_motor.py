@@ -28,9 +28,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
-from shaftbeam_ros import dc_motor as dm
-from shaftbeam_ros.model import OUTPUT_NAMES, ShaftBeamModel
-from shaftbeam_ros.params import paper_params, PhysicalParams
+from shaftbeam_ros.physics import dc_motor as dm
+from shaftbeam_ros.physics.paper_model import OUTPUT_NAMES, ShaftBeamModel
+from shaftbeam_ros.physics.params import paper_params, PhysicalParams
 import yaml
 
 SRV = {'R': 2.6, 'kt': 7.68e-3, 'km': 7.68e-3, 'Kg': 70.0, 'eg': 0.9, 'em': 0.69}

@@ -15,8 +15,9 @@
 """
 Exact frequency equation and finite-element model: against each other and closed forms.
 
-The exact solver (shaftbeam_ros.exact_frequency) and the FE model (shaftbeam_ros.fem) share
-no code beyond NondimParams; the closed forms are textbook roots solved here.
+The exact solver (shaftbeam_ros.physics.reference.exact_frequency) and the FE model
+(shaftbeam_ros.physics.reference.fem) share no code beyond NondimParams; the closed forms are
+textbook roots solved here.
 """
 
 import itertools
@@ -26,8 +27,8 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from shaftbeam_ros import exact_frequency, fem
-from shaftbeam_ros.params import NondimParams
+from shaftbeam_ros.physics.params import NondimParams
+from shaftbeam_ros.physics.reference import exact_frequency, fem
 
 # Roots beta l of cos cosh = -1 (clamped-free) and tan = tanh (pinned-free), textbook values.
 CLAMPED_FREE = (1.8751040687120, 4.6940911329742, 7.8547574382376)

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-Experiments end to end: ``python -m shaftbeam_ros.experiment`` in a child process.
+Experiments end to end: ``python -m shaftbeam_ros.ros.experiment`` in a child process.
 
 Bags are read back with independent readers (the ``mcap`` library with its ROS 2 decoder,
 or sqlite3 with the same decoder), counts compared with what the sim node and the
@@ -38,11 +38,12 @@ import numpy as np
 import pytest
 from ros_helpers import child_env
 
-pytest.importorskip('shaftbeam_ros.sim_node')
+pytest.importorskip('shaftbeam_ros.ros.sim_node')
 
-from shaftbeam_ros import bag_data, bag_io, scenario  # noqa: E402
-from shaftbeam_ros.integrate import paper_step_response  # noqa: E402
-from shaftbeam_ros.model import OUTPUT_NAMES  # noqa: E402
+from shaftbeam_ros.bags import bag_data, bag_io  # noqa: E402
+from shaftbeam_ros.parameters import scenario  # noqa: E402
+from shaftbeam_ros.physics.paper_model import OUTPUT_NAMES  # noqa: E402
+from shaftbeam_ros.sim.integrate import paper_step_response  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
@@ -55,7 +56,7 @@ def _env(tmp):
 
 def _run(args, tmp_path, timeout=120):
     tmp = tmp_path / 'tmpdir'
-    p = subprocess.run([sys.executable, '-m', 'shaftbeam_ros.experiment', '--json', *args],
+    p = subprocess.run([sys.executable, '-m', 'shaftbeam_ros.ros.experiment', '--json', *args],
                        env=_env(tmp), capture_output=True, text=True, timeout=timeout)
     lines = [ln for ln in p.stdout.splitlines() if ln.startswith('{')]
     result = json.loads(lines[-1]) if lines else None
@@ -235,7 +236,7 @@ def test_shear_feedback_suppresses_vibration_in_real_time(tmp_path, ros_domain):
 def test_sigint_leaves_readable_bag(tmp_path, ros_domain):
     bag = str(tmp_path / 'cut')
     tmp = tmp_path / 'tmpdir'
-    proc = subprocess.Popen([sys.executable, '-m', 'shaftbeam_ros.experiment',
+    proc = subprocess.Popen([sys.executable, '-m', 'shaftbeam_ros.ros.experiment',
                              'shear_feedback_off', '--out', bag, '--duration', '60',
                              '--json'],
                             env=_env(tmp), stdout=subprocess.PIPE,
@@ -337,7 +338,7 @@ def test_sigint_while_the_controller_connects(tmp_path, ros_domain):
     f.write_text(LOCKSTEP.format(d=1.0, sim='', ctrl=STEP % f', sequence_file: {fifo}'))
     bag = str(tmp_path / 'connect')
     tmp = tmp_path / 'tmpdir'
-    proc = subprocess.Popen([sys.executable, '-m', 'shaftbeam_ros.experiment', str(f),
+    proc = subprocess.Popen([sys.executable, '-m', 'shaftbeam_ros.ros.experiment', str(f),
                              '--out', bag, '--json', '--progress'], env=_env(tmp),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -365,7 +366,7 @@ def test_sigint_while_the_controller_connects(tmp_path, ros_domain):
 
 
 def test_expected_periods_and_answered_fraction_against_brute_force():
-    from shaftbeam_ros.experiment import command_stats, periods_up_to, stamp_ns
+    from shaftbeam_ros.ros.experiment import command_stats, periods_up_to, stamp_ns
     for phys, spp in ((1000, 1), (1000, 10), (3, 1), (7, 3), (100000, 7)):
         stamps = [k * spp * 10 ** 9 // phys for k in range(1, 400)]   # sim_core's formula
         for t in (0, 1, stamps[0] - 1, stamps[0], stamps[5] + 1, stamps[-2], stamps[-1]):

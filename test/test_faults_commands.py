@@ -39,7 +39,7 @@ from std_srvs.srv import Trigger
 pytest_plugins = ['fault_report']
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(150)]
 
-SIM = 'shaftbeam_ros.sim_node'
+SIM = 'shaftbeam_ros.ros.sim_node'
 NAMES = ['motor', 'disk', 'shaft_twist', 'beam_tip']
 TWO_PI = 2.0 * math.pi
 REJECT_KEYS = ('rejected_out_of_range', 'rejected_non_finite', 'rejected_missing_motor',

@@ -34,12 +34,12 @@ from fault_report import case, Checks
 import pytest
 from ros_helpers import child_env, diag_values, REPO, RosClient, spawn_node
 from sensor_msgs.msg import JointState
-from shaftbeam_ros.presets import PARAMETERS
+from shaftbeam_ros.parameters.presets import PARAMETERS
 
 pytest_plugins = ['fault_report']
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(180)]
 
-SIM = 'shaftbeam_ros.sim_node'
+SIM = 'shaftbeam_ros.ros.sim_node'
 INF = math.inf
 
 
@@ -291,9 +291,9 @@ def test_bad_scenarios_and_controller_parameters_at_start_up(ros_domain, tmp_pat
         f = tmp_path / f'scn{i}.yaml'
         f.write_text(text)
         jobs.append((f'experiment: {label}', 'experiment',
-                     [sys.executable, '-m', 'shaftbeam_ros.experiment', str(f), '--out',
+                     [sys.executable, '-m', 'shaftbeam_ros.ros.experiment', str(f), '--out',
                       str(tmp_path / f'bag{i}')], fragment))
-    ctrl = [sys.executable, '-m', 'shaftbeam_ros.step_commander', '--ros-args']
+    ctrl = [sys.executable, '-m', 'shaftbeam_ros.ros.controllers.step_commander', '--ros-args']
     seq_bad = tmp_path / 'seq_bad.yaml'
     seq_bad.write_text('initial: [0\n')
     seq_warp = tmp_path / 'seq_warp.yaml'
@@ -314,11 +314,11 @@ def test_bad_scenarios_and_controller_parameters_at_start_up(ros_domain, tmp_pat
         ('step_commander: -p "sequence:={x: [" (rejected by rcl itself)', 'step_commander',
          ctrl + ['-p', 'sequence:={x: ['], 'sequence'),
         ('pd_controller: kp:=-1 (out of range)', 'pd_controller',
-         [sys.executable, '-m', 'shaftbeam_ros.pd_controller', '--ros-args', '-p',
+         [sys.executable, '-m', 'shaftbeam_ros.ros.controllers.pd_controller', '--ros-args', '-p',
           'command_mode:=torque', '-p', 'kp:=-1.0'], 'kp'),
         ('shear_feedback_controller: shear_source:=psychic', 'shear_feedback_controller',
-         [sys.executable, '-m', 'shaftbeam_ros.shear_feedback_controller', '--ros-args',
-          '-p', 'shear_source:=psychic'], 'shear_source'),
+         [sys.executable, '-m', 'shaftbeam_ros.ros.controllers.shear_feedback_controller',
+          '--ros-args', '-p', 'shear_source:=psychic'], 'shear_source'),
     ]
     with ThreadPoolExecutor(max_workers=3) as pool:
         results = list(pool.map(lambda j: _start(j[2]), jobs))

@@ -35,7 +35,7 @@ import fault_report
 from fault_report import case
 import pytest
 from ros_helpers import child_env, REPO
-from shaftbeam_ros import bag_io
+from shaftbeam_ros.bags import bag_io
 from test_experiment import read_mcap, read_sqlite
 
 pytest_plugins = ['fault_report']
@@ -49,7 +49,7 @@ LOCKSTEP_1K = ('name: fast\npreset: paper_fig6\ncommand_mode: position\nduration
 
 def _experiment(args, tmp=None):
     env = child_env({'TMPDIR': str(tmp)} if tmp is not None else None)
-    return subprocess.Popen([sys.executable, '-m', 'shaftbeam_ros.experiment', '--json',
+    return subprocess.Popen([sys.executable, '-m', 'shaftbeam_ros.ros.experiment', '--json',
                              *args], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, cwd=str(REPO))
 
@@ -195,7 +195,7 @@ def test_bad_output_paths_and_unreadable_bags(ros_domain, tmp_path):
     for label, path in (('plot_bag on a folder without a bag', tmp_path / 'exists'),
                         ('plot_bag on a corrupt bag', cut)):
         with case('recording', label) as row:
-            p = subprocess.run([sys.executable, '-m', 'shaftbeam_ros.plot_bag', str(path),
+            p = subprocess.run([sys.executable, '-m', 'shaftbeam_ros.tools.plot_bag', str(path),
                                 '-o', str(tmp_path / 'x.png')], env=child_env(),
                                capture_output=True, text=True, timeout=60)
             lines = [ln for ln in p.stderr.splitlines() if ln.startswith('plot_bag: error:')]

@@ -47,7 +47,7 @@ from visualization_msgs.msg import Marker
 pytest_plugins = ['fault_report']
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(150)]
 
-SIM = 'shaftbeam_ros.sim_node'
+SIM = 'shaftbeam_ros.ros.sim_node'
 
 
 def _finite(m):
@@ -177,7 +177,7 @@ def test_numerical_blow_up_is_detected_and_the_last_finite_state_published(ros_d
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
-    from shaftbeam_ros.sim_node import SimNode
+    from shaftbeam_ros.ros.sim_node import SimNode
 
     ctx = Context()
     rclpy.init(context=ctx, domain_id=ros_domain)

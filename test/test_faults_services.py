@@ -35,7 +35,7 @@ from std_srvs.srv import SetBool, Trigger
 pytest_plugins = ['fault_report']
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
 
-SIM = 'shaftbeam_ros.sim_node'
+SIM = 'shaftbeam_ros.ros.sim_node'
 RATE = 100                       # control rate [Hz] given to the node
 PERIOD = 1_000_000_000 // RATE   # [ns]
 

@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 import pytest
-from shaftbeam_ros import modal
+from shaftbeam_ros.physics import modal
 
 # Table 1 of the paper: mu_s, beta_s, phi_s(l_s) (typed from the paper's text).
 TABLE1 = [(0.1, 0.3111, 0.3061), (0.2, 0.4328, 0.4194), (0.3, 0.5218, 0.4984),

@@ -15,7 +15,7 @@
 """
 Multi-mode model: reduction to eq. (32), convergence to the exact and FE references, limits.
 
-References are independent of shaftbeam_ros.multimode: ShaftBeamModel (eq. 32 as written),
+References are independent of shaftbeam_ros.physics.multimode: ShaftBeamModel (eq. 32 as written),
 the exact frequency equation, the FE model, closed-form roots and scipy DOP853.
 """
 
@@ -26,11 +26,11 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from shaftbeam_ros import exact_frequency, fem
-from shaftbeam_ros.integrate import ZohStepper
-from shaftbeam_ros.model import OUTPUT_NAMES, ShaftBeamModel
-from shaftbeam_ros.multimode import MultiModeModel
-from shaftbeam_ros.params import NondimParams, paper_params, ServoParams
+from shaftbeam_ros.physics.multimode import MultiModeModel
+from shaftbeam_ros.physics.paper_model import OUTPUT_NAMES, ShaftBeamModel
+from shaftbeam_ros.physics.params import NondimParams, paper_params, ServoParams
+from shaftbeam_ros.physics.reference import exact_frequency, fem
+from shaftbeam_ros.sim.integrate import ZohStepper
 
 CLAMPED_FREE = (1.8751040687120, 4.6940911329742, 7.8547574382376)
 
@@ -301,7 +301,7 @@ def test_shaft_torque_row_matches_the_shaft_end_twist_rate():
 
 
 def test_fidelity_map_reproduces_the_root_condition_error():
-    from shaftbeam_ros import fidelity_report
+    from shaftbeam_ros.tools import fidelity_report
     maps = fidelity_report.error_maps([0.01, 1.0], [0.1], mu_s_values=(0.1,))
     assert np.all(maps['w1'] < 0.0)
     assert abs(maps['w2'][0, 0, 0]) < 0.05

@@ -24,7 +24,8 @@ import pytest
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
-from shaftbeam_ros import bag_data, bag_io, plot_bag
+from shaftbeam_ros.bags import bag_data, bag_io
+from shaftbeam_ros.tools import plot_bag
 
 PHI = 0.3061            # phi_s(l_s) stored as a derived value
 LB = 0.5
@@ -105,6 +106,6 @@ def test_torque_bag_and_tau_axis(tmp_path):
 
 def test_errors_and_no_rclpy_import(tmp_path):
     assert plot_bag.main([str(tmp_path / 'missing')]) == 2
-    code = subprocess.run([sys.executable, '-c', 'import sys, shaftbeam_ros.plot_bag; '
+    code = subprocess.run([sys.executable, '-c', 'import sys, shaftbeam_ros.tools.plot_bag; '
                            'sys.exit(int("rclpy" in sys.modules))']).returncode
     assert code == 0

@@ -18,8 +18,8 @@ import math
 from pathlib import Path
 
 import pytest
-from shaftbeam_ros import presets
-from shaftbeam_ros.presets import PresetError
+from shaftbeam_ros.parameters import presets
+from shaftbeam_ros.parameters.presets import PresetError
 import yaml
 
 REPO = Path(__file__).resolve().parents[1]

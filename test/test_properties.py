@@ -50,11 +50,12 @@ from hypothesis import assume, example, given, HealthCheck, settings, strategies
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
-from shaftbeam_ros import control, presets, scenario, trajectory
-from shaftbeam_ros.integrate import ZohStepper
-from shaftbeam_ros.model import ShaftBeamModel
-from shaftbeam_ros.params import beam_inertia_fraction, NondimParams, ServoParams
-from shaftbeam_ros.sim_core import Simulator
+from shaftbeam_ros.control import laws as control, trajectory
+from shaftbeam_ros.parameters import presets, scenario
+from shaftbeam_ros.physics.paper_model import ShaftBeamModel
+from shaftbeam_ros.physics.params import beam_inertia_fraction, NondimParams, ServoParams
+from shaftbeam_ros.sim.core import Simulator
+from shaftbeam_ros.sim.integrate import ZohStepper
 import yaml
 
 pytest_plugins = ['fault_report']
@@ -276,7 +277,7 @@ def fresh_node(factory):
 
 def _lockstep_node(ctx):
     from rclpy.parameter import Parameter
-    from shaftbeam_ros.sim_node import SimNode
+    from shaftbeam_ros.ros.sim_node import SimNode
     return SimNode(context=ctx, namespace='/prop', parameter_overrides=[
         Parameter('lockstep', value=True), Parameter('marker_rate_hz', value=0.0),
         Parameter('diagnostics_rate_hz', value=0.0)])
@@ -487,7 +488,8 @@ def _controller(kind, namespace='/prop'):
         import importlib
         from rclpy.parameter import Parameter
         module, cls, params, _ = CONTROLLERS[kind]
-        node_class = getattr(importlib.import_module('shaftbeam_ros.' + module), cls)
+        node_class = getattr(importlib.import_module('shaftbeam_ros.ros.controllers.' + module),
+                             cls)
         node = node_class(context=ctx, namespace=namespace, parameter_overrides=[
             Parameter(k, value=v) for k, v in params.items()])
         node._pub = Capture()

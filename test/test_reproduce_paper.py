@@ -16,7 +16,7 @@
 Tests of the reproduce_paper command against the paper's tables and an independent solution.
 
 The reference solution integrates eq. (32) exactly as printed, in (q_s, q_b), with
-scipy's DOP853; its coefficients come from the roots of shaftbeam_ros.modal (checked
+scipy's DOP853; its coefficients come from the roots of shaftbeam_ros.physics.modal (checked
 against Tables 1-2 here) and from a mode shape built and integrated in this file.
 """
 
@@ -30,8 +30,9 @@ import numpy as np
 import pytest
 from scipy.integrate import quad, solve_ivp
 
-from shaftbeam_ros import modal, paper_claims
-from shaftbeam_ros.reproduce_paper import main
+from shaftbeam_ros.physics import modal
+from shaftbeam_ros.tools import paper_claims
+from shaftbeam_ros.tools.reproduce_paper import main
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -81,7 +82,7 @@ def test_tables_json_in_process(capsys):
 
 def test_tables_json_subprocess():
     env = dict(os.environ, PYTHONPATH=REPO + os.pathsep + os.environ.get('PYTHONPATH', ''))
-    p = subprocess.run([sys.executable, '-m', 'shaftbeam_ros.reproduce_paper', 'tables',
+    p = subprocess.run([sys.executable, '-m', 'shaftbeam_ros.tools.reproduce_paper', 'tables',
                         '--json'], cwd=REPO, env=env, capture_output=True, text=True,
                        timeout=120)
     assert p.returncode == 0, p.stderr

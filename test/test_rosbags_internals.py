@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-The rosbags internals ``shaftbeam_ros/bag_io.py`` relies on, checked one by one.
+The rosbags internals ``shaftbeam_ros/bags/bag_io.py`` relies on, checked one by one.
 
 bag_io goes below rosbags' public API to survive a full disk and to write from the
 executor's thread: it replaces the storage writer's file (``Writer.storage.bio``, MCAP) or
@@ -60,8 +60,8 @@ def _versions():
 def need(cond, what):
     """Fail loudly, naming the rosbags versions, if an internal bag_io uses changed."""
     if not cond:
-        pytest.fail(f'rosbags internals used by shaftbeam_ros/bag_io.py changed ({_versions()}):'
-                    f' {what}', pytrace=False)
+        pytest.fail(f'rosbags internals used by shaftbeam_ros/bags/bag_io.py changed '
+                    f'({_versions()}): {what}', pytrace=False)
 
 
 @pytest.fixture(scope='module')

@@ -48,17 +48,26 @@ BANNED_ATTRS = {('os', 'system'), ('os', 'popen'), ('yaml', 'unsafe_load'),
 SAFE_LOADERS = {'SafeLoader', 'CSafeLoader'}
 #: (module, function) -> why a dynamic import / library load there is safe
 DYNAMIC_OK = {
-    ('experiment', '_msg_class'): 'type names from the graph are checked against the Jazzy '
-                                  'type store (standard message packages) before import',
-    ('sweep', '_openblas_calls'): 'reloads only OpenBLAS libraries already mapped into this '
-                                  'process (/proc/self/maps)',
+    ('ros.experiment', '_msg_class'): 'type names from the graph are checked against the '
+                                      'Jazzy type store (standard message packages) before '
+                                      'import',
+    ('sim.sweep', '_openblas_calls'): 'reloads only OpenBLAS libraries already mapped into '
+                                      'this process (/proc/self/maps)',
 }
 #: command entry points that may touch DDS
-COMMANDS = {('sim_node', 'main'), ('experiment', 'main'), ('step_commander', 'run')}
+COMMANDS = {('ros.sim_node', 'main'), ('ros.experiment', 'main'),
+            ('ros.controllers.step_commander', 'run')}
 
 
 def _modules():
-    return sorted(p for p in PKG.glob('*.py'))
+    return sorted(PKG.rglob('*.py'))
+
+
+def _dotted_name(path):
+    """Return the module path below the package, e.g. 'ros.sim_node'."""
+    if PKG not in path.parents:
+        return path.stem
+    return '.'.join(path.relative_to(PKG).with_suffix('').parts)
 
 
 def _dotted(node):
@@ -100,11 +109,11 @@ def scan(path):
     tree = ast.parse(path.read_text(encoding='utf-8'), filename=str(path))
     owner = _functions(tree)
     safe_classes = _safe_loader_classes(tree)
-    mod = path.stem
+    mod = _dotted_name(path)
     found = []
 
     def where(node):
-        return f'{path.name}:{node.lineno}'
+        return f'{mod}:{node.lineno}'
     for node in ast.walk(tree):
         if isinstance(node, (ast.Import, ast.ImportFrom)):
             names = [a.name for a in node.names] if isinstance(node, ast.Import) else \
@@ -166,7 +175,7 @@ def test_the_scan_catches_what_it_looks_for(tmp_path):
 
 
 def test_the_guarded_dynamic_import_refuses_names_from_the_network():
-    from shaftbeam_ros.experiment import _msg_class
+    from shaftbeam_ros.ros.experiment import _msg_class
     with case('security', 'recorder asked to import types named by other participants') \
             as row:
         refused = []
@@ -182,8 +191,8 @@ def test_the_guarded_dynamic_import_refuses_names_from_the_network():
 
 
 def test_yaml_tags_never_construct_python_objects(tmp_path):
-    from shaftbeam_ros import presets, scenario
-    from shaftbeam_ros.trajectory import Trajectory
+    from shaftbeam_ros.control.trajectory import Trajectory
+    from shaftbeam_ros.parameters import presets, scenario
     marker = tmp_path / 'ran'
     tag = f"!!python/object/apply:os.system ['touch {marker}']"
     with case('security', 'python/object tags in a preset, a scenario and a sequence') as row:
@@ -204,7 +213,8 @@ def test_commands_default_to_localhost_discovery():
                           'controllers)') as row:
         missing = []
         for mod, fn in sorted(COMMANDS):
-            tree = ast.parse((PKG / f'{mod}.py').read_text(encoding='utf-8'))
+            tree = ast.parse(PKG.joinpath(*mod.split('.')).with_suffix('.py').read_text(
+                encoding='utf-8'))
             func = next(n for n in ast.walk(tree) if isinstance(n, ast.FunctionDef)
                         and n.name == fn)
             first_init = math.inf
@@ -253,7 +263,7 @@ def test_sros2_policy_allows_what_a_live_sim_node_creates(ros_domain):
     from rclpy.context import Context
     from rclpy.parameter import Parameter
     from ros_helpers import wait_until
-    from shaftbeam_ros.sim_node import SimNode
+    from shaftbeam_ros.ros.sim_node import SimNode
     with case('security', 'docs/sros2/policy.xml against a live sim_node') as row:
         root = ET.parse(POLICY).getroot()
         assert root.tag == 'policy' and root.get('version') == '0.2.0'

@@ -19,7 +19,7 @@ import math
 from hypothesis import given, settings, strategies as hs
 import numpy as np
 import pytest
-from shaftbeam_ros.sensors import Encoder, Latency, SensorChain, StrainGauge
+from shaftbeam_ros.physics.sensors import Encoder, Latency, SensorChain, StrainGauge
 
 CPR = 4096
 Q = 2 * math.pi / CPR

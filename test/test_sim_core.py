@@ -19,12 +19,12 @@ import math
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
-from shaftbeam_ros import modal
-from shaftbeam_ros.integrate import simulate
-from shaftbeam_ros.model import OUTPUT_NAMES, ShaftBeamModel
-from shaftbeam_ros.params import NondimParams, ServoParams
-from shaftbeam_ros.sim_core import (beam_shape_matrix, build_model, JOINT_NAMES, OUTPUT_ROWS,
+from shaftbeam_ros.physics import modal
+from shaftbeam_ros.physics.paper_model import OUTPUT_NAMES, ShaftBeamModel
+from shaftbeam_ros.physics.params import NondimParams, ServoParams
+from shaftbeam_ros.sim.core import (beam_shape_matrix, build_model, JOINT_NAMES, OUTPUT_ROWS,
                                     SimConfig, Simulator)
+from shaftbeam_ros.sim.integrate import simulate
 
 # The paper's K = 1, mu_b = mu_s = 0.1 case with SI scales (a 0.5 m aluminium strip).
 OMEGA, LB, JT = 11.66613755413928, 0.5, 0.16875
@@ -283,7 +283,7 @@ def test_config_validation_messages():
         SimConfig(params=_params(), command_mode='velocity')
     with pytest.raises(ValueError, match='q_s'):
         _sim(params=_params(K=0.0), initial_q_s=0.1)
-    with pytest.raises(ValueError, match='need shaftbeam_ros.multimode|basis'):
+    with pytest.raises(ValueError, match='need shaftbeam_ros.physics.multimode|basis'):
         build_model(_params(), ServoParams(), 'position', 1, 1, 'no-such-basis')
 
 
@@ -307,7 +307,7 @@ def test_output_rows_use_the_model_outputs():
 
 
 def test_multimode_model_plugs_in_when_available():
-    pytest.importorskip('shaftbeam_ros.multimode')
+    pytest.importorskip('shaftbeam_ros.physics.multimode')
     for sm, bm, basis in ((1, 3, 'paper'), (3, 3, 'converged')):
         sim = _sim(shaft_modes=sm, beam_modes=bm, model_basis=basis, command_timeout=0.0)
         assert sim.model.n_states > 6

@@ -31,13 +31,14 @@ import numpy as np
 import pytest
 from ros_helpers import RosClient
 from sensor_msgs.msg import JointState
-from shaftbeam_ros import modal, presets
-from shaftbeam_ros.dc_motor import DCMotorParams, MotorStepper, srv02_motor
-from shaftbeam_ros.integrate import ZohStepper
-from shaftbeam_ros.model import ShaftBeamModel
-from shaftbeam_ros.params import NondimParams, ServoParams
-from shaftbeam_ros.sim_core import OUTPUT_ROWS, SimConfig, Simulator
-from shaftbeam_ros.stiffening import stiffened_beam_stiffness, StiffenedStepper
+from shaftbeam_ros.parameters import presets
+from shaftbeam_ros.physics import modal
+from shaftbeam_ros.physics.dc_motor import DCMotorParams, MotorStepper, srv02_motor
+from shaftbeam_ros.physics.paper_model import ShaftBeamModel
+from shaftbeam_ros.physics.params import NondimParams, ServoParams
+from shaftbeam_ros.physics.stiffening import stiffened_beam_stiffness, StiffenedStepper
+from shaftbeam_ros.sim.core import OUTPUT_ROWS, SimConfig, Simulator
+from shaftbeam_ros.sim.integrate import ZohStepper
 from std_msgs.msg import Float64
 
 REPO = Path(__file__).resolve().parent.parent
@@ -400,7 +401,7 @@ def test_sim_node_loads_srv02_in_voltage_mode_and_publishes_the_measurements(ros
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
-    from shaftbeam_ros.sim_node import SimNode
+    from shaftbeam_ros.ros.sim_node import SimNode
 
     counts, bias = 4096, 0.25
     over = {'lockstep': True, 'preset': 'srv02_flexible_link', 'command_mode': 'voltage',

@@ -16,7 +16,7 @@
 sim_node across real processes (DDS on loopback, a domain per test).
 
 The offline references are built here from the preset's YAML numbers with the core model and
-:func:`shaftbeam_ros.integrate.simulate`, not from the node's simulator.
+:func:`shaftbeam_ros.sim.integrate.simulate`, not from the node's simulator.
 """
 
 import json
@@ -32,9 +32,9 @@ import pytest
 from ros_helpers import NodeProcess, REPO, RosClient, spawn_node, stamp_ns, wait_until
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from shaftbeam_ros.integrate import simulate
-from shaftbeam_ros.model import OUTPUT_NAMES, ShaftBeamModel
-from shaftbeam_ros.params import NondimParams, ServoParams
+from shaftbeam_ros.physics.paper_model import OUTPUT_NAMES, ShaftBeamModel
+from shaftbeam_ros.physics.params import NondimParams, ServoParams
+from shaftbeam_ros.sim.integrate import simulate
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import Marker
@@ -42,7 +42,7 @@ import yaml
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
 
-SIM = 'shaftbeam_ros.sim_node'
+SIM = 'shaftbeam_ros.ros.sim_node'
 NAMES = ['motor', 'disk', 'shaft_twist', 'beam_tip']
 COL = {n: i for i, n in enumerate(OUTPUT_NAMES)}
 
@@ -343,7 +343,7 @@ def test_in_process_node_counts_what_it_publishes(ros_domain):
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
     import threading
-    from shaftbeam_ros.sim_node import SimNode
+    from shaftbeam_ros.ros.sim_node import SimNode
 
     ctx = Context()
     rclpy.init(context=ctx, domain_id=ros_domain)

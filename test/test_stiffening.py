@@ -27,9 +27,9 @@ import numpy as np
 import pytest
 from scipy.integrate import quad, solve_ivp
 from scipy.linalg import eig
-from shaftbeam_ros import modal, stiffening as st
-from shaftbeam_ros.model import ShaftBeamModel
-from shaftbeam_ros.params import paper_params
+from shaftbeam_ros.physics import modal, stiffening as st
+from shaftbeam_ros.physics.paper_model import ShaftBeamModel
+from shaftbeam_ros.physics.params import paper_params
 
 BETA1 = 1.8751040687119611  # first root of cos b cosh b = -1
 

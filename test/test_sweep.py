@@ -18,10 +18,10 @@ import math
 
 import numpy as np
 import pytest
-from shaftbeam_ros import sweep
-from shaftbeam_ros.integrate import paper_step_response
-from shaftbeam_ros.model import ShaftBeamModel
-from shaftbeam_ros.params import paper_params, ServoParams
+from shaftbeam_ros.physics.paper_model import ShaftBeamModel
+from shaftbeam_ros.physics.params import paper_params, ServoParams
+from shaftbeam_ros.sim import sweep
+from shaftbeam_ros.sim.integrate import paper_step_response
 
 SERVO = ServoParams(0.06, 0.7)
 CASES = [(0.1, 0.1, 0.1), (5.0, 0.1, 0.3), (0.01, 0.8, 0.02), (100.0, 0.05, 0.5),
@@ -59,7 +59,7 @@ def test_series_equals_per_case_zoh():
 
 def test_shaft_coordinate_outputs():
     """q_s = psi / phi_s(l_s), per case, as in the model's outputs."""
-    from shaftbeam_ros.model import OUTPUT_NAMES
+    from shaftbeam_ros.physics.paper_model import OUTPUT_NAMES
     col = OUTPUT_NAMES.index('q_s')
     y = sweep.step_series(*_arrays(CASES), tau_end=60.0, dtau=0.05, outputs=('q_s', 'psi'))
     pk = sweep.peak_sweep(*_arrays(CASES), tau_end=60.0, dtau=0.05, outputs=('q_s',))

@@ -19,7 +19,7 @@ import math
 from hypothesis import given, settings, strategies as st
 import pytest
 
-from shaftbeam_ros.trajectory import Trajectory
+from shaftbeam_ros.control.trajectory import Trajectory
 
 YAML = """
 initial: 0.1

@@ -41,10 +41,10 @@ import re
 
 import yaml
 
-from .dc_motor import DCMotorParams, PARAMETER_KEYS as MOTOR_KEYS
-from .params import NondimParams, PhysicalParams
-from .sim_core import (COMMAND_MODES, ENCODER_MODES, LIMIT_POLICIES, ModelCore,
-                       ROOT_LOAD_MODELS, SimConfig)
+from ..physics.dc_motor import DCMotorParams, PARAMETER_KEYS as MOTOR_KEYS
+from ..physics.params import NondimParams, PhysicalParams
+from ..sim.core import (COMMAND_MODES, ENCODER_MODES, LIMIT_POLICIES, ModelCore, ROOT_LOAD_MODELS,
+                        SimConfig)
 
 PACKAGE = 'shaftbeam_ros'
 DEFAULT_PRESET = 'paper_fig6'
@@ -133,11 +133,11 @@ PARAMETERS = (
        group=_PH),
     # -- model structure
     _i('shaft_modes', 1, '-', 1, 50, 'number of shaft modes (1: the paper; more needs '
-       'shaftbeam_ros.multimode)', group='structure'),
+       'shaftbeam_ros.physics.multimode)', group='structure'),
     _i('beam_modes', 1, '-', 1, 50, 'number of beam modes (1: the paper; more needs '
-       'shaftbeam_ros.multimode)', group='structure'),
+       'shaftbeam_ros.physics.multimode)', group='structure'),
     _s('model_basis', 'paper', None, "mode basis: 'paper' (eq. 32) or one offered by "
-       'shaftbeam_ros.multimode', group='structure'),
+       'shaftbeam_ros.physics.multimode', group='structure'),
     # -- servo (position mode)
     _d('servo_omega_c', 0.0, 'rad/s', 0.0, 1.0e6, 'servo closed-loop natural frequency '
        "omega_c; 0 = the paper's 0.06 Omega", group='servo'),
@@ -157,7 +157,7 @@ PARAMETERS = (
        'in position mode exceeding it is only counted', group='command'),
     _s('limit_policy', 'clamp', LIMIT_POLICIES, 'a command beyond its limit is clamped to '
        'it or rejected (both counted)', ro=False, group='command'),
-    # -- DC motor, gearbox, amplifier (command_mode voltage; shaftbeam_ros.dc_motor)
+    # -- DC motor, gearbox, amplifier (command_mode voltage; shaftbeam_ros.physics.dc_motor)
     _d('motor_R_m', 2.6, 'ohm', 0.0, 1.0e6, 'armature resistance (> 0)', group='motor'),
     _d('motor_L_m', 0.0, 'H', 0.0, 10.0, 'armature inductance; 0 = neglected (Quanser); > 0 '
        'adds the current as a state', group='motor'),
@@ -341,7 +341,7 @@ def config_dirs():
         dirs.append(Path(get_package_share_directory(PACKAGE)) / 'config')
     except Exception:       # not installed, or no AMENT_PREFIX_PATH: use the source tree
         pass
-    dirs.append(Path(__file__).resolve().parent.parent / 'config')
+    dirs.append(Path(__file__).resolve().parents[2] / 'config')
     out = []
     for d in dirs:
         if d.is_dir() and d not in out:

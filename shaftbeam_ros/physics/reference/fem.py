@@ -15,8 +15,8 @@
 """
 Independent finite-element model of the shaft-disk-beam rig (reference for the modal models).
 
-Nondimensional as in :mod:`shaftbeam_ros.exact_frequency` (energies over J_T Omega^2,
-zeta = z / l_s, xi = x / l_b, tau = Omega t), so K, mu_b, mu_s and r/l_b fix the result:
+Nondimensional as in :mod:`shaftbeam_ros.physics.reference.exact_frequency` (energies over J_T
+Omega^2, zeta = z / l_s, xi = x / l_b, tau = Omega t), so K, mu_b, mu_s and r/l_b fix the result:
 
 - shaft: n_shaft linear torsion elements on zeta in [0, 1]; the nodal unknowns are absolute
   rotations theta(zeta_j) = theta_m + psi(zeta_j); element stiffness (mu_b / K) / h [[1, -1],
@@ -38,7 +38,7 @@ import math
 import numpy as np
 from scipy.linalg import eigh
 
-from .params import NondimParams
+from ..params import NondimParams
 
 
 def _hermite(h):

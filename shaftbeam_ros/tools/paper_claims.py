@@ -27,9 +27,10 @@ import math
 import numpy as np
 from scipy import fft as sp_fft
 
-from . import integrate, modal
-from .model import OUTPUT_NAMES, ShaftBeamModel
-from .params import NondimParams, PAPER_CASES, PAPER_FREE_CASES, ServoParams
+from ..physics import modal
+from ..physics.paper_model import OUTPUT_NAMES, ShaftBeamModel
+from ..physics.params import NondimParams, PAPER_CASES, PAPER_FREE_CASES, ServoParams
+from ..sim import integrate
 
 FORCINGS = ('consistent', 'paper-eq38')
 COLUMNS = ('tau', 'theta_m', 'q_s', 'q_b', 'theta_d')

@@ -17,17 +17,18 @@ pd_controller: motor-angle PD loop for the torque mode, as a lab starts on the r
 
 tau_m = k_p (theta_t - theta_m) + k_d (theta_t' - theta_m'), saturated at torque_limit;
 theta_m and theta_m' from ``joint_states`` ('motor'), theta_t from the target sequence
-(parameters of :class:`shaftbeam_ros.step_commander.CommandNode`).  Publishes the torque on
-``joint_command`` (effort).  ``shaftbeam_ros.control.pd_gains`` gives k_p, k_d placing the
+(parameters of :class:`shaftbeam_ros.ros.controllers.step_commander.CommandNode`).  Publishes the
+torque on
+``joint_command`` (effort).  ``shaftbeam_ros.control.laws.pd_gains`` gives k_p, k_d placing the
 rigid motion at a chosen (omega, zeta).  A state without a finite 'motor' position and
-velocity (within ``shaftbeam_ros.control.MAX_INPUT``) gets no command and is counted in
+velocity (within ``shaftbeam_ros.control.laws.MAX_INPUT``) gets no command and is counted in
 ``refused``; the law is memoryless, so the next valid state gets exactly its PD torque.
 """
 
 import sys
 
-from .control import ShearFeedbackLaw, ShearGains
 from .step_commander import CommandNode, describe, run
+from ...control.laws import ShearFeedbackLaw, ShearGains
 
 
 class PdController(CommandNode):

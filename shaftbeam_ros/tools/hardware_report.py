@@ -15,7 +15,7 @@
 """
 Figures and numbers of docs/hardware.md (stiffening, sensors, DC motor).
 
-Usage: ``python -m shaftbeam_ros.hardware_report --out docs/figures/hardware``.  Writes
+Usage: ``python -m shaftbeam_ros.tools.hardware_report --out docs/figures/hardware``.  Writes
 kane_spinup.png, stiffening_ratio.png, sensors_step.png, srv02_voltage_step.png and prints
 the tables quoted in the docs.  No ROS imports.
 """
@@ -26,11 +26,11 @@ from pathlib import Path
 
 import numpy as np
 
-from . import dc_motor, stiffening
-from .integrate import ZohStepper
-from .model import eq37, OUTPUT_NAMES, ShaftBeamModel
-from .params import PAPER_CASES, paper_params, ServoParams
-from .sensors import SensorChain
+from ..physics import dc_motor, stiffening
+from ..physics.paper_model import eq37, OUTPUT_NAMES, ShaftBeamModel
+from ..physics.params import PAPER_CASES, paper_params, ServoParams
+from ..physics.sensors import SensorChain
+from ..sim.integrate import ZohStepper
 
 PHYSICS_DT = 1e-3     # s, the node's default physics step
 

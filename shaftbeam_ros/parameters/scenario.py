@@ -33,8 +33,8 @@ Format (every key optional except ``name``; SI units)::
     record: {storage: mcap}   # or sqlite3
 
 The sim_node parameters are merged exactly as the node does (defaults, preset, overrides)
-with :mod:`shaftbeam_ros.presets`, so the offline model, the control analysis and the node
-see the same rig.
+with :mod:`shaftbeam_ros.parameters.presets`, so the offline model, the control analysis and the
+node see the same rig.
 """
 
 from dataclasses import dataclass, field
@@ -45,8 +45,8 @@ import os
 import yaml
 
 from . import presets
-from .model import ShaftBeamModel
-from .params import ServoParams
+from ..physics.paper_model import ShaftBeamModel
+from ..physics.params import ServoParams
 
 CONTROLLERS = ('none', 'step_commander', 'pd_controller', 'shear_feedback_controller')
 STORAGES = ('mcap', 'sqlite3')
@@ -96,7 +96,7 @@ class Scenario:
 
     @property
     def config(self):
-        """Return the simulator configuration (shaftbeam_ros.sim_core.SimConfig)."""
+        """Return the simulator configuration (shaftbeam_ros.sim.core.SimConfig)."""
         return presets.sim_config(self.values)
 
     @property
@@ -194,7 +194,7 @@ def controller_qos(values, controller, parameters):
     """
     Choose the controller's QoS reliability so that it is matched with the sim's topics.
 
-    The controllers (:class:`shaftbeam_ros.step_commander.CommandNode`) use one
+    The controllers (:class:`shaftbeam_ros.ros.controllers.step_commander.CommandNode`) use one
     ``qos_reliability`` for their joint_states / beam_root_wrench subscriptions and their
     joint_command publisher.  A reliable subscription is never matched with a best-effort
     publisher, so: the controller subscribes best effort if the sim publishes its state best
@@ -402,8 +402,8 @@ def load(path_or_text):
 
 def scenarios_dir():
     """Return the folder of the shipped scenarios (source tree or installed share)."""
-    here = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                        'scenarios')
+    top = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    here = os.path.join(top, 'scenarios')
     if os.path.isdir(here):
         return here
     try:

@@ -25,9 +25,9 @@ import os
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from .model import eq37, eq38_printed
 from .paper_claims import FREE_FIGURES, FREE_INITIAL, FREE_K, Settings, STEP_FIGURES
-from .params import ServoParams
+from ..physics.paper_model import eq37, eq38_printed
+from ..physics.params import ServoParams
 
 DPI = 100
 SIZE = (6.4, 6.4)

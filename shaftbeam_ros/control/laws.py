@@ -27,7 +27,8 @@ Laws (SI, evaluated once per control period by the controller nodes):
   lagging beam with F_y > 0).  dF_y/dt is a dirty derivative s / (T_f s + 1) of F_y
   (filter time constant T_f).  At rest F_y = 0, so the motor settles on theta_t exactly.
 
-Analysis: the closed loop of a law with :class:`shaftbeam_ros.model.ShaftBeamModel` is LTI,
+Analysis: the closed loop of a law with :class:`shaftbeam_ros.physics.paper_model.ShaftBeamModel`
+is LTI,
 ``x' = A_cl x`` with the derivative filter state appended.  This module gives its
 eigenvalues, decay rate (-max Re), the gain margin (factor on the shear gains until a pole
 crosses the imaginary axis), the same loop sampled at the control period with a transport
@@ -41,7 +42,7 @@ import numpy as np
 from scipy.linalg import expm
 from scipy.optimize import minimize
 
-from .model import OUTPUT_NAMES
+from ..physics.paper_model import OUTPUT_NAMES
 
 _IDX = {name: i for i, name in enumerate(OUTPUT_NAMES)}
 

@@ -60,8 +60,8 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
-from . import modal
-from .params import NondimParams
+from .. import modal
+from ..params import NondimParams
 
 
 def _unpack(params, disk_ratio=None):

@@ -25,7 +25,7 @@ import math
 import numpy as np
 from scipy.linalg import expm
 
-from .model import eq38_printed, ShaftBeamModel
+from ..physics.paper_model import eq38_printed, ShaftBeamModel
 
 
 class IntegrationError(RuntimeError):

@@ -26,17 +26,17 @@ s / (rate_filter s + 1):
 after Diken's shear-force feedback to the servo (J. Sound Vib. 232(3), 2000) and Luo &
 Guo's shear force feedback (IEEE TAC 42(1), 1997).  At rest F_y = 0, so the motor still
 settles on theta_t.  Gains, their choice and the closed-loop eigenvalues:
-``shaftbeam_ros.control`` and docs/experiments.md.  One command is published per
+``shaftbeam_ros.control.laws`` and docs/experiments.md.  One command is published per
 (joint_states, beam_root_wrench) pair of the same stamp.  A pair whose shear (or, in torque
 mode, motor position / velocity) is missing, not finite or beyond
-``shaftbeam_ros.control.MAX_INPUT`` gets no command, is counted in ``refused`` and leaves
-the rate filter as it was (:class:`shaftbeam_ros.control.ShearFeedbackLaw`).
+``shaftbeam_ros.control.laws.MAX_INPUT`` gets no command, is counted in ``refused`` and leaves
+the rate filter as it was (:class:`shaftbeam_ros.control.laws.ShearFeedbackLaw`).
 """
 
 import sys
 
-from .control import ShearFeedbackLaw, ShearGains
 from .step_commander import CommandNode, describe, run
+from ...control.laws import ShearFeedbackLaw, ShearGains
 
 
 class ShearFeedbackController(CommandNode):

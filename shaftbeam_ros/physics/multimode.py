@@ -40,8 +40,8 @@ Two bases (``basis``):
     The paper's model: shaft mode sin(beta_s zeta) with the paper's lumping of the whole
     J_T at the disk (eq. 32 rows), beam modes of eq. (28) (spring-hinged root) with modal
     stiffness (beta_b l_b)^4 and damping 2 zeta_b (beta_b l_b)^2 per mode.  With 1 + 1 modes
-    it is :class:`shaftbeam_ros.model.ShaftBeamModel` exactly.  Only one shaft mode: the
-    lumped shaft mass is rank one, so more shaft modes are ill-posed (ValueError).
+    it is :class:`shaftbeam_ros.physics.paper_model.ShaftBeamModel` exactly.  Only one shaft mode:
+    the lumped shaft mass is rank one, so more shaft modes are ill-posed (ValueError).
 
 Coordinates: 'theta_m', then 'psi' (twist at the disk [rad]) and 'psi_2'.. 'psi_Ns'
 (converged basis, amplitudes of sin((j - 1) pi zeta) [rad]), then 'q_b' (one beam mode) or
@@ -59,7 +59,7 @@ import numpy as np
 from scipy.linalg import cholesky, eigh, LinAlgError
 
 from . import modal
-from .model import LinearOutputs, OUTPUT_NAMES
+from .paper_model import LinearOutputs, OUTPUT_NAMES
 from .params import NondimParams, ServoParams
 
 #: Accepted values of ``basis``.
@@ -98,7 +98,7 @@ class MultiModeModel(LinearOutputs):
     """
     Linear N_s + N_b mode model of the rig with the servo (or the motor torque) as input.
 
-    Same interface as :class:`shaftbeam_ros.model.ShaftBeamModel` (A, B, coordinates,
+    Same interface as :class:`shaftbeam_ros.physics.paper_model.ShaftBeamModel` (A, B, coordinates,
     n_states, second_order, output_matrices, outputs_from_accelerations, output_scales,
     state_from, energy, natural_frequencies); its outputs are ``output_names``: the rows of
     model.OUTPUT_NAMES in that order, then 'shaft_torque'.  'psi' is the total twist at the

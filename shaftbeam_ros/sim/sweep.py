@@ -15,12 +15,12 @@
 """
 Vectorised parameter sweeps of the paper's servo step over many (K, mu_b, mu_s) cases.
 
-Every case is the linear position model of :class:`shaftbeam_ros.model.ShaftBeamModel`
-(state [theta_m, psi, q_b, rates], servo input theta_ref held at theta_max), discretised
-exactly (zero-order hold) and augmented with the held input, z = [x; u], z+ = F z.  A
-sampled output y_k = S z_k = S F^k z_0 is evaluated for all k at once by splitting
-k = i m + j with m ~ sqrt(n): y_{im+j} = (S F^j) (F^{im} z_0), i.e. one small matrix
-product (m rows S F^j) x (nb block-start states) per case.  The rows and block starts cost
+Every case is the linear position model of
+:class:`shaftbeam_ros.physics.paper_model.ShaftBeamModel` (state [theta_m, psi, q_b, rates], servo
+input theta_ref held at theta_max), discretised exactly (zero-order hold) and augmented with the
+held input, z = [x; u], z+ = F z.  A sampled output y_k = S z_k = S F^k z_0 is evaluated for all k
+at once by splitting k = i m + j with m ~ sqrt(n): y_{im+j} = (S F^j) (F^{im} z_0), i.e. one small
+matrix product (m rows S F^j) x (nb block-start states) per case.  The rows and block starts cost
 O(sqrt(n)) matrix products by doubling, the outputs one batched matmul, so a case of 60,000
 samples costs about as much as reading its samples.  The model matrices are assembled for
 all cases at once; the beam mode and shaft root are computed once per distinct K and mu_s.
@@ -34,8 +34,8 @@ import os
 import numpy as np
 from scipy.linalg import expm
 
-from . import modal
-from .params import beam_inertia_fraction, ServoParams
+from ..physics import modal
+from ..physics.params import beam_inertia_fraction, ServoParams
 
 #: State indices of the outputs the sweep can sample (position model, 0 < K < inf);
 #: 'q_s' and 'q_s_dot' are psi and psi' over phi_s(l_s) (the paper's shaft coordinate).

@@ -15,13 +15,13 @@
 """
 How far is the paper's 1 + 1 model from the truth?  Tables and a map for docs/fidelity.md.
 
-References: the exact frequency equation (:mod:`shaftbeam_ros.exact_frequency`), the FE model
-(:mod:`shaftbeam_ros.fem`) and the converged multi-mode model
-(:class:`shaftbeam_ros.multimode.MultiModeModel`, basis 'converged').  The paper's model is
-:class:`shaftbeam_ros.model.ShaftBeamModel` (eq. 32).  All frequencies are position-mode
-(motor held), in rad per tau (tau = Omega t).
+References: the exact frequency equation (:mod:`shaftbeam_ros.physics.reference.exact_frequency`),
+the FE model (:mod:`shaftbeam_ros.physics.reference.fem`) and the converged multi-mode model
+(:class:`shaftbeam_ros.physics.multimode.MultiModeModel`, basis 'converged').  The paper's model is
+:class:`shaftbeam_ros.physics.paper_model.ShaftBeamModel` (eq. 32).  All frequencies are
+position-mode (motor held), in rad per tau (tau = Omega t).
 
-Run ``python -m shaftbeam_ros.fidelity_report --out docs/figures/fidelity``; it writes
+Run ``python -m shaftbeam_ros.tools.fidelity_report --out docs/figures/fidelity``; it writes
 fidelity_grid.csv / .md (the test grid), fidelity_convergence.csv / .md (multi-mode error
 against the exact roots as modes are added), fidelity_map.csv and fidelity_map.png (the
 1 + 1 model's error over K and mu_b).  No ROS imports.
@@ -36,10 +36,10 @@ import sys
 import numpy as np
 from scipy.linalg import eigh
 
-from . import exact_frequency, fem
-from .model import ShaftBeamModel
-from .multimode import MultiModeModel
-from .params import NondimParams
+from ..physics.multimode import MultiModeModel
+from ..physics.paper_model import ShaftBeamModel
+from ..physics.params import NondimParams
+from ..physics.reference import exact_frequency, fem
 
 #: The test grid (K, mu_b, mu_s, r / l_b).
 GRID = tuple(itertools.product((0.1, 1.0, 5.0), (0.1, 0.3), (0.1, 0.3), (0.0, 0.2, 1.0)))

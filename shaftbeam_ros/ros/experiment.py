@@ -18,9 +18,10 @@ experiment: run a scenario and record every topic to a rosbag2 bag.
 The sim node runs in this process (so its ``publish_counts`` can be read exactly) next to a
 recorder node that subscribes to every topic (raw CDR, keep-all, with the QoS the scenario
 gives the sim: reliable, or best effort when the sim publishes best effort) and writes them
-with :class:`shaftbeam_ros.bag_io.BagWriter`; the controller runs as its own process (with a
-``qos_reliability`` matched with the sim's, :func:`shaftbeam_ros.scenario.controller_qos`)
-and talks to the sim only over topics.  Start order: recorder (``/rosout`` and
+with :class:`shaftbeam_ros.bags.bag_io.BagWriter`; the controller runs as its own process (with a
+``qos_reliability`` matched with the sim's,
+:func:`shaftbeam_ros.parameters.scenario.controller_qos`) and talks to the sim only over topics.
+Start order: recorder (``/rosout`` and
 ``/parameter_events`` included, so the children's first log lines are in the bag), the
 controller (until the recorder and the controller are matched), then the sim, so nothing
 published is missed.
@@ -39,7 +40,7 @@ incomplete (one line ``experiment: error: ...``), 2 = bad arguments, 130 = inter
 Usage::
 
     ros2 run shaftbeam_ros experiment shear_feedback_on --out bags/on
-    python -m shaftbeam_ros.experiment scenarios/paper_fig6.yaml --storage sqlite3 --json
+    python -m shaftbeam_ros.ros.experiment scenarios/paper_fig6.yaml --storage sqlite3 --json
 """
 
 import argparse
@@ -65,8 +66,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 import yaml
 
-from . import bag_io
-from . import scenario as scenario_mod
+from ..bags import bag_io
+from ..parameters import scenario as scenario_mod
 
 #: Topics of the sim_node interface (relative names) and their types.
 KNOWN_TOPICS = {
@@ -163,7 +164,7 @@ class Recorder(Node):
 
     Parameters
     ----------
-    writer : shaftbeam_ros.bag_io.BagWriter
+    writer : shaftbeam_ros.bags.bag_io.BagWriter
         The open bag.
     reliability : dict, optional
         Topic name (relative) -> 'reliable' | 'best_effort' for the known topics
@@ -344,7 +345,7 @@ def periods_up_to(t_ns, physics_rate_hz, steps_per_period):
     Count the control periods k >= 1 whose sim_node stamp is <= t_ns.
 
     sim_node stamps period k with ``k * steps_per_period * 1e9 // physics_rate_hz`` [ns]
-    (:attr:`shaftbeam_ros.sim_core.Simulator.sim_time_ns`); this inverts that exactly.
+    (:attr:`shaftbeam_ros.sim.core.Simulator.sim_time_ns`); this inverts that exactly.
 
     Parameters
     ----------
@@ -474,8 +475,8 @@ class _Experiment:
     def _start_controller(self, log):
         scn = self.scn
         self.tmp = tempfile.mkdtemp(prefix='shaftbeam_exp_')
-        cmd = [sys.executable, '-m', f'shaftbeam_ros.{scn.controller}', '--ros-args',
-               '--params-file', _controller_params_file(scn, self.tmp)]
+        cmd = [sys.executable, '-m', f'shaftbeam_ros.ros.controllers.{scn.controller}',
+               '--ros-args', '--params-file', _controller_params_file(scn, self.tmp)]
         # own session: a Ctrl-C in the terminal reaches this process only, which then
         # stops the controller in order (after the sim)
         self.proc = proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True,
@@ -735,7 +736,7 @@ def run_experiment(scn, bag_path, storage=None, log=print, watchdog=DEFAULT_WATC
 
     Parameters
     ----------
-    scn : shaftbeam_ros.scenario.Scenario
+    scn : shaftbeam_ros.parameters.scenario.Scenario
         The scenario.
     bag_path : str
         Bag directory to create.

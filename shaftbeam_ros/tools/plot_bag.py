@@ -32,7 +32,7 @@ import matplotlib
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 
-from . import bag_data  # noqa: E402
+from ..bags import bag_data  # noqa: E402
 
 PANELS = (
     ('q_s', 'shaft q_s [-]'),

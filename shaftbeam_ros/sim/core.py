@@ -47,13 +47,13 @@ import math
 
 import numpy as np
 
-from . import model as model_module
-from .dc_motor import DCMotorParams, MotorStepper
 from .integrate import IntegrationError, zoh_discretize
-from .model import ShaftBeamModel
-from .params import NondimParams, ServoParams
-from .sensors import Encoder, Latency, StrainGauge
-from .stiffening import StiffenedStepper
+from ..physics import paper_model as model_module
+from ..physics.dc_motor import DCMotorParams, MotorStepper
+from ..physics.paper_model import ShaftBeamModel
+from ..physics.params import NondimParams, ServoParams
+from ..physics.sensors import Encoder, Latency, StrainGauge
+from ..physics.stiffening import StiffenedStepper
 
 NS_PER_S = 1_000_000_000
 
@@ -156,7 +156,7 @@ class SimConfig:
     shaft_modes, beam_modes : int
         Number of modes (1 and 1 for the paper's model).
     model_basis : str
-        'paper' (eq. 32) or a basis offered by ``shaftbeam_ros.multimode``.
+        'paper' (eq. 32) or a basis offered by ``shaftbeam_ros.physics.multimode``.
     centrifugal_stiffening : bool
         Integrate with ``stiffening.StiffenedStepper`` (paper model, position or torque
         mode only).
@@ -311,7 +311,7 @@ def build_model(params, servo, input_mode, shaft_modes=1, beam_modes=1, basis='p
     Build the model the simulator integrates.
 
     The paper's eq. (32) (:class:`ShaftBeamModel`) for one shaft and one beam mode in the
-    'paper' basis; anything else is delegated to ``shaftbeam_ros.multimode.MultiModeModel``
+    'paper' basis; anything else is delegated to ``shaftbeam_ros.physics.multimode.MultiModeModel``
     (same interface: A, B, coordinates, n_states, output_matrices(), output_scales(),
     state_from(); its output row names in ``output_names``) when that module exists.
 
@@ -342,17 +342,17 @@ def build_model(params, servo, input_mode, shaft_modes=1, beam_modes=1, basis='p
     if (shaft_modes, beam_modes, basis) == (1, 1, 'paper'):
         return ShaftBeamModel(params, servo, input_mode)
     try:
-        multimode = importlib.import_module('shaftbeam_ros.multimode')
+        multimode = importlib.import_module('shaftbeam_ros.physics.multimode')
     except ImportError:
         raise ValueError(
             f'shaft_modes = {shaft_modes}, beam_modes = {beam_modes}, model_basis = '
-            f'{basis!r} need shaftbeam_ros.multimode, which is not available: only the '
+            f'{basis!r} need shaftbeam_ros.physics.multimode, which is not available: only the '
             "paper's model (1, 1, 'paper') can be used") from None
     try:
         return multimode.MultiModeModel(params, servo, input_mode, shaft_modes=shaft_modes,
                                         beam_modes=beam_modes, basis=basis)
     except TypeError as exc:
-        raise ValueError(f'shaftbeam_ros.multimode.MultiModeModel rejected the options: '
+        raise ValueError(f'shaftbeam_ros.physics.multimode.MultiModeModel rejected the options: '
                          f'{exc}') from None
 
 

@@ -15,7 +15,7 @@
 """
 sim_node: the servo rig on the ROS graph (``ros2 run shaftbeam_ros sim_node``).
 
-A thin node around :class:`~shaftbeam_ros.sim_core.Simulator`.  In real-time mode a
+A thin node around :class:`~shaftbeam_ros.sim.core.Simulator`.  In real-time mode a
 dedicated loop thread sleeps until absolute deadlines ``t0 + k T / realtime_factor``
 (``time.monotonic_ns``; no drift), runs the due control periods (a late tick is caught up
 by up to ``max_catchup_steps`` exact physics steps, beyond which an overrun is counted and
@@ -52,8 +52,8 @@ from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import Marker
 
 from . import cdr, node_params
-from .presets import PresetError
-from .sim_core import beam_shape_matrix, JOINT_NAMES, NS_PER_S, Simulator
+from ..parameters.presets import PresetError
+from ..sim.core import beam_shape_matrix, JOINT_NAMES, NS_PER_S, Simulator
 
 TOPICS = ('joint_states', 'beam_root_wrench', 'clock', 'diagnostics', 'beam_marker')
 _PR_SET_TIMERSLACK = 29
@@ -163,7 +163,7 @@ class SimNode(Node):
         self._clock_pub = self.create_publisher(ClockMsg, 'clock', state_qos)
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
         self._marker_pub = self.create_publisher(Marker, 'beam_marker', 10)
-        # raw: the commands arrive as CDR bytes, read by shaftbeam_ros.cdr (3 us, not the
+        # raw: the commands arrive as CDR bytes, read by shaftbeam_ros.ros.cdr (3 us, not the
         # ~30 us of rclpy's message conversion); anything it cannot read goes to rclpy
         cmd_subs = (
             (self.create_subscription(JointState, 'joint_command', self._on_joint_command,
@@ -297,7 +297,7 @@ class SimNode(Node):
         Publish joint_states, then beam_root_wrench (and clock), for one instant.
 
         joint_states goes first: a lockstep controller waits for it.  The messages are
-        published as CDR bytes from pre-built buffers (:mod:`shaftbeam_ros.cdr`; one set for
+        published as CDR bytes from pre-built buffers (:mod:`shaftbeam_ros.ros.cdr`; one set for
         the loop thread, one for the executor's callbacks): the same bytes on the wire as
         rclpy's own serialisation, at a tenth of the CPU.
         """

@@ -26,7 +26,7 @@ and changes nothing.  :class:`CommandNode` is the base of the other controllers.
 
 Bad input never poisons a controller: a sample whose command would not be finite (a joint
 or field missing from joint_states, NaN / inf / out-of-range values: the laws of
-:mod:`shaftbeam_ros.control` refuse it and keep their state) gets no command, is counted in
+:mod:`shaftbeam_ros.control.laws` refuse it and keep their state) gets no command, is counted in
 ``refused`` (printed with the publish counts at exit) and leaves every held value (the
 sequence start, the law's filter) as it was, so the next valid sample gets the command a
 fresh controller given only the valid samples would publish.
@@ -48,7 +48,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
-from .trajectory import Trajectory
+from ...control.trajectory import Trajectory
 
 
 def describe(text, lo=None, hi=None, integer=False, choices=None):
@@ -90,7 +90,7 @@ class CommandNode(Node):
             -1.0e6, 1.0e6))
         p('step_time', 0.0, describe('time of that step from the start [s]', 0.0, 1.0e6))
         p('sequence', '', describe(
-            'YAML command sequence {initial, segments: [...]} (shaftbeam_ros.trajectory); '
+            'YAML command sequence {initial, segments: [...]} (shaftbeam_ros.control.trajectory); '
             'overrides step_value'))
         p('sequence_file', '', describe('YAML file with the sequence (overrides sequence)'))
         p('qos_reliability', 'reliable', describe(

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-ROS parameter declarations of sim_node, from the schema in :mod:`shaftbeam_ros.presets`.
+ROS parameter declarations of sim_node, from the schema in :mod:`shaftbeam_ros.parameters.presets`.
 
 Order of precedence (lowest first): the schema default, the preset (or ``config_file``),
 then the node's parameter overrides (``-p``, ``--params-file``, ``parameter_overrides=``).
@@ -33,8 +33,8 @@ from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterVal
                               ParameterException)
 from rclpy.parameter import Parameter
 
-from . import presets
-from .presets import PARAMETERS, PresetError, SOURCE_KEYS, SPEC
+from ..parameters import presets
+from ..parameters.presets import PARAMETERS, PresetError, SOURCE_KEYS, SPEC
 
 _TYPES = {
     'double': ParameterType.PARAMETER_DOUBLE,
@@ -107,7 +107,7 @@ def declare_all(node):
     -------
     tuple
         (values, path, config, ignored): {name: value} of every parameter, the preset file
-        used, the :class:`~shaftbeam_ros.sim_core.SimConfig`, and the sorted names of
+        used, the :class:`~shaftbeam_ros.sim.core.SimConfig`, and the sorted names of
         overrides that are not sim_node parameters (ignored).
 
     Raises

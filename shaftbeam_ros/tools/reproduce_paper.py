@@ -30,8 +30,9 @@ import math
 import os
 import sys
 
-from . import modal, paper_claims
+from . import paper_claims
 from .paper_claims import COLUMNS, FORCINGS, Settings
+from ..physics import modal
 
 TABLE1_MU_S = (0.1, 0.2, 0.3, 0.4, 0.5)
 TABLE2_K = (0.0, 0.1, 1.0, 5.0, 25.0, 100.0, 1000.0, math.inf)
@@ -67,7 +68,7 @@ def _angle(text):
 # ----------------------------------------------------------------------- tables
 def tables():
     """
-    Compute Tables 1 and 2 of the paper with :mod:`shaftbeam_ros.modal`.
+    Compute Tables 1 and 2 of the paper with :mod:`shaftbeam_ros.physics.modal`.
 
     Returns
     -------
