@@ -33,7 +33,9 @@ def shaft_root(mu_s):
     Parameters
     ----------
     mu_s : float
-        Shaft inertia ratio J_s / J_T [-], 0 < mu_s.
+        Shaft inertia ratio J_s / J_T [-], 0 < mu_s.  More generally J_s over the shaft's
+        end inertia: NondimParams.shaft_end_ratio gives mu_s (the paper's J_T) or
+        mu_s / (1 - mu_s) (J_d + J_bo, ``shaft_end_inertia='physical'``).
 
     Returns
     -------

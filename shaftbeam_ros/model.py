@@ -26,7 +26,8 @@ divisions by zero.  The mass matrix normalised by J_T is (MODEL_NOTES.md)
     [ mu_b I1     mu_b I1    mu_b I2 ]
 
 with stiffness diag(0, k_psi, mu_b I2 w_b^2), k_psi = beta_s^2 mu_b / (mu_s K) and
-w_b = (beta_b l_b)^2.  Dividing its last two rows by 1 and mu_b I2 gives eq. (32).
+w_b = (beta_b l_b)^2.  beta_s solves beta_s tan beta_s = J_s / J_end: J_end = J_T as eq. (24)
+prints it (``shaft_end_inertia='paper'``, the default) or J_d + J_bo ('physical').  Dividing its last two rows by 1 and mu_b I2 gives eq. (32).
 
 Two input forms:
 - ``'position'``: the servo (omega_c, zeta_c) closes the loop on theta_m; the input is the
@@ -129,7 +130,9 @@ class ShaftBeamModel(LinearOutputs):
         self.servo = servo if servo is not None else ServoParams()
         self.input_mode = input_mode
         p = params
-        self.beta_s = modal.shaft_root(p.mu_s)
+        # eq. (24) with the end inertia params.shaft_end_inertia chooses (J_T as printed, or
+        # J_d + J_bo); the shaft stiffness beta_s^2 mu_bs / K is (omega_s / Omega)^2 either way
+        self.beta_s = modal.shaft_root(p.shaft_end_ratio)
         self.phi_s = math.sin(self.beta_s)
         self.beam = modal.beam_mode(p.K)
         self.beta_b = self.beam.beta

@@ -146,7 +146,9 @@ class MultiModeModel(LinearOutputs):
         self.basis = basis
         p = params
         self.rigid_shaft = p.K == 0.0
-        self.beta_s = modal.shaft_root(p.mu_s)
+        # the 'paper' basis follows params.shaft_end_inertia (eq. 24's end inertia); the
+        # converged basis has the distributed shaft inertia and keeps the paper's q_s scale
+        self.beta_s = modal.shaft_root(p.shaft_end_ratio if basis == 'paper' else p.mu_s)
         self.phi_s = math.sin(self.beta_s)
         n_s = 0 if self.rigid_shaft else (self.shaft_modes if basis == 'converged' else 1)
         self._n_s = n_s

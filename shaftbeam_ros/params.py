@@ -61,6 +61,10 @@ def beam_inertia_fraction(r_ratio):
     return ((r_ratio + 1.0) ** 3 - r_ratio ** 3) / 3.0
 
 
+#: Choices of NondimParams.shaft_end_inertia: the end inertia of the shaft in eq. (24).
+SHAFT_END_INERTIA = ('paper', 'physical')
+
+
 @dataclass(frozen=True)
 class NondimParams:
     """
@@ -86,6 +90,11 @@ class NondimParams:
         Beam length l_b [m].
     inertia_ref : float
         Total inertia J_T = J_d + J_bo + J_s [kg m^2].
+    shaft_end_inertia : {'paper', 'physical'}
+        End inertia of the shaft in its frequency equation (24), used by the 1 + 1 model
+        (eq. 32, and the multi-mode 'paper' basis): 'paper' = J_T (beta_s tan beta_s =
+        mu_s, as printed; Tables 1-2 and Figs. 3-13), 'physical' = J_d + J_bo, the inertia
+        actually at the shaft's end (beta_s tan beta_s = mu_s / (1 - mu_s)).
 
     """
 
@@ -99,6 +108,7 @@ class NondimParams:
     omega_ref: float = 1.0
     beam_length: float = 1.0
     inertia_ref: float = 1.0
+    shaft_end_inertia: str = 'paper'
 
     def __post_init__(self):
         """Validate every field and the physical consistency of the set."""
@@ -119,6 +129,9 @@ class NondimParams:
         }
         for k, v in c.items():
             object.__setattr__(self, k, v)
+        if self.shaft_end_inertia not in SHAFT_END_INERTIA:
+            raise ValueError(f'shaft_end_inertia must be one of {", ".join(SHAFT_END_INERTIA)}'
+                             f', got {self.shaft_end_inertia!r}')
         jd = self.disk_ratio
         if jd < -1e-12:
             raise ValueError(
@@ -130,6 +143,18 @@ class NondimParams:
     def disk_ratio(self):
         """J_d / J_T implied by mu_b, mu_s and r_ratio [-]."""
         return 1.0 - self.mu_s - self.mu_b * beam_inertia_fraction(self.r_ratio)
+
+    @property
+    def shaft_end_ratio(self):
+        """
+        Right-hand side of the shaft frequency equation beta_s tan beta_s = J_s / J_end [-].
+
+        J_end = J_T for ``shaft_end_inertia='paper'`` (eq. 24: mu_s), J_d + J_bo = J_T - J_s
+        for 'physical' (mu_s / (1 - mu_s)).
+        """
+        if self.shaft_end_inertia == 'physical':
+            return self.mu_s / (1.0 - self.mu_s)
+        return self.mu_s
 
     @property
     def mu_bs(self):

@@ -42,7 +42,7 @@ import re
 import yaml
 
 from .dc_motor import DCMotorParams, PARAMETER_KEYS as MOTOR_KEYS
-from .params import NondimParams, PhysicalParams
+from .params import NondimParams, PhysicalParams, SHAFT_END_INERTIA
 from .sim_core import (COMMAND_MODES, ENCODER_MODES, LIMIT_POLICIES, ModelCore,
                        ROOT_LOAD_MODELS, SimConfig)
 
@@ -138,6 +138,11 @@ PARAMETERS = (
        'shaftbeam_ros.multimode)', group='structure'),
     _s('model_basis', 'paper', None, "mode basis: 'paper' (eq. 32) or one offered by "
        'shaftbeam_ros.multimode', group='structure'),
+    _s('shaft_end_inertia', 'paper', SHAFT_END_INERTIA, "end inertia of the shaft in the "
+       "1 + 1 model's eq. (24): paper = J_T as printed (beta_s tan beta_s = mu_s; the paper's "
+       'Tables 1-2 and figures), physical = J_d + J_bo, the inertia really at the shaft end '
+       '(first-frequency error -0.1 to -1.3 % instead of -5 to -15 % on the paper grid); '
+       "ignored by model_basis converged", group='structure'),
     # -- servo (position mode)
     _d('servo_omega_c', 0.0, 'rad/s', 0.0, 1.0e6, 'servo closed-loop natural frequency '
        "omega_c; 0 = the paper's 0.06 Omega", group='servo'),
@@ -583,7 +588,8 @@ def model_params(values):
     """
     v = values
     if v['model_units'] == _ND:
-        return NondimParams(**{k: v[k] for k in NONDIM_KEYS + SHARED_MODEL_KEYS})
+        return NondimParams(shaft_end_inertia=v['shaft_end_inertia'],
+                            **{k: v[k] for k in NONDIM_KEYS + SHARED_MODEL_KEYS})
     missing = [k for k in ('EI', 'm_b', 'l_b', 'l_s') if v[k] <= 0.0]
     if missing:
         raise ValueError(f'model_units is physical but {", ".join(missing)} not set (> 0)')
@@ -595,7 +601,7 @@ def model_params(values):
     del_keys = ('rho', 'I_p') if kw['J_s'] is not None else ()
     for k in del_keys:
         kw.pop(k)
-    return PhysicalParams(**kw).to_nondim()
+    return PhysicalParams(**kw).to_nondim().replace(shaft_end_inertia=v['shaft_end_inertia'])
 
 
 def sim_config(values):
