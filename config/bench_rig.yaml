@@ -19,7 +19,13 @@
 # Assumed, not measured: modal damping 1 % for both (bolted metal assemblies are typically
 # 0.5-2 %), servo bandwidth 1 Hz (below the first elastic mode) with zeta_c = 0.7, and the
 # limits.  Derived (for reference): J_T = 7.74662e-3 kg m^2, K = 0.0677, mu_b = 2.18,
-# mu_s = 3.88e-5, Omega = 11.666 rad/s; elastic modes with the motor held at 5.1 Hz and 44 Hz.
+# mu_s = 3.88e-5, Omega = 11.666 rad/s; elastic modes with the motor held (exact frequency
+# equation) at 5.60 Hz and 31.9 Hz (the paper's 1 + 1 model gives 5.11 and 44.3 Hz).
+# Model: the converged basis (docs/fidelity.md), true to the rig.  One shaft function is
+# enough (the shaft's own inertia is 4e-5 J_T: its fixed-fixed modes are above 5 kHz); four
+# clamped beam modes give the first three frequencies to 0.1 % and keep the highest mode
+# (233 Hz) below the 500 Hz Nyquist rate of the 1 kHz loop; one period costs 4.6 us
+# (bench/bench_model_step.py), as the 1 + 1 model.
 sim_node:
   ros__parameters:
     model_units: physical
@@ -40,3 +46,6 @@ sim_node:
     servo_zeta_c: 0.7
     position_limit: 6.283185307179586
     torque_limit: 1.0
+    model_basis: converged
+    shaft_modes: 1
+    beam_modes: 4

@@ -30,3 +30,9 @@ sim_node:
     servo_zeta_c: 0.7
     position_limit: 6.283185307179586
     torque_limit: 5.0
+    # the paper's own model (eq. 32, 1 + 1 modes, eq. 24 with J_T): this preset reproduces
+    # the paper's figure; docs/fidelity.md says how far that model is from the rig
+    model_basis: paper
+    shaft_modes: 1
+    beam_modes: 1
+    shaft_end_inertia: paper

@@ -45,6 +45,14 @@ sim_node:
                             # UPM-2405 amplifier itself gives 24 V) [CFG: VMAX_UPM]
     current_limit: 5.0      # A, UPM-2405 maximum output current [CFG: IMAX_UPM]
                             # (the motor's rated maximum input current is 1 A [SRV02])
+    # -- model: the converged basis (docs/fidelity.md), true to the rig.  One shaft function
+    #    (J_s is 3e-5 of the load inertia), four clamped link modes: first three frequencies
+    #    to 0.1 %, highest mode (the shaft one) 164 Hz, below the 500 Hz Nyquist rate; a
+    #    period costs 4.6 us as with the 1 + 1 model (bench/bench_model_step.py).
+    #    The paper's 1 + 1 model would put the second mode at 139 Hz instead of 18.8 Hz.
+    model_basis: converged
+    shaft_modes: 1
+    beam_modes: 4
     # -- sensors, opt-in (shaftbeam_ros.sensors): the SRV02-E encoder has
     #    4096 counts/rev in quadrature [SRV02 Table 3.3, CFG: K_ENC = 2 pi / (4 x 1024)]
     # sensor_encoder_counts_per_rev: 4096

@@ -24,7 +24,10 @@ References: the exact frequency equation (:mod:`shaftbeam_ros.exact_frequency`),
 Run ``python -m shaftbeam_ros.fidelity_report --out docs/figures/fidelity``; it writes
 fidelity_grid.csv / .md (the test grid), fidelity_convergence.csv / .md (multi-mode error
 against the exact roots as modes are added), fidelity_map.csv and fidelity_map.png (the
-1 + 1 model's error over K and mu_b).  No ROS imports.
+1 + 1 model's error over K and mu_b), fidelity_amplitude.csv / .md (the 1 + 1 model's
+amplitudes against the converged model on the paper's cases: servo-step peaks and the
+quasi-static answer to a constant disk acceleration) and fidelity_amplitude_map.csv / .png
+(the quasi-static errors over K and r / l_b).  No ROS imports.
 """
 
 import argparse
@@ -36,16 +39,20 @@ import sys
 import numpy as np
 from scipy.linalg import eigh
 
-from . import exact_frequency, fem
-from .model import ShaftBeamModel
+from . import exact_frequency, fem, integrate
+from .model import OUTPUT_NAMES, ShaftBeamModel
+from .model_fidelity import quasi_static_response
 from .multimode import MultiModeModel
-from .params import NondimParams
+from .params import NondimParams, PAPER_CASES
 
 #: The test grid (K, mu_b, mu_s, r / l_b).
 GRID = tuple(itertools.product((0.1, 1.0, 5.0), (0.1, 0.3), (0.1, 0.3), (0.0, 0.2, 1.0)))
 #: Shaft inertia ratios of the map columns, and its r / l_b (the paper's 0.2).
 MAP_MU_S = (0.02, 0.1, 0.3)
 MAP_R_RATIO = 0.2
+#: The paper's servo step (section 3) for the amplitude table: theta_max [rad], horizon and
+#: sample step in tau.
+STEP_THETA_MAX, STEP_TAU_END, STEP_DTAU = np.pi / 2, 600.0, 0.01
 
 
 #: Beam strain-energy fraction below which a mode counts as mixed (not beam-dominated).
@@ -204,6 +211,148 @@ def error_maps(k_values, mu_b_values, mu_s_values=MAP_MU_S, r_ratio=MAP_R_RATIO,
     return out
 
 
+def _step_peaks(model, params):
+    """Peaks of |tip|, |root shear|, |root moment| in the paper's servo step [-]."""
+    n = int(round(STEP_TAU_END / STEP_DTAU))
+    _, _, y = integrate.simulate(model, STEP_DTAU, np.full(n, STEP_THETA_MAX))
+    names = list(getattr(model, 'output_names', OUTPUT_NAMES))
+    load = '' if isinstance(model, ShaftBeamModel) else '_inertial'
+    return {key: float(np.max(np.abs(y[:, names.index(col)])))
+            for key, col in (('tip', 'q_b'), ('shear', 'root_shear' + load),
+                             ('moment', 'root_moment' + load))}
+
+
+def amplitude_rows(cases=PAPER_CASES, r_ratio=MAP_R_RATIO, n_modes=8):
+    """
+    Amplitudes of the paper's 1 + 1 model against the converged model.
+
+    Two load cases: the paper's servo step (theta_max = pi/2, omega_c / Omega = 0.06,
+    zeta_c = 0.7, tau 0..600, the servo's own acceleration), peaks over the horizon; and
+    the quasi-static answer to a constant disk acceleration
+    (:func:`shaftbeam_ros.model_fidelity.quasi_static_response`, per rad per tau^2).  The
+    1 + 1 model's root loads are its modal ones (what sim_node publishes by default), the
+    converged model's the d'Alembert resultant (exact for its motion; its modal loads
+    converge slowly, the shear as 1 / N).
+
+    Parameters
+    ----------
+    cases : sequence of tuple
+        (K, mu_b, mu_s) [-].
+    r_ratio : float
+        r / l_b [-].
+    n_modes : int
+        N_s = N_b of the converged model.
+
+    Returns
+    -------
+    list of dict
+        Per case: peak errors (paper / converged - 1) of tip, shear, moment; quasi-static
+        tip of both models [-] and their ratio, shear and moment errors [-].
+
+    """
+    rows = []
+    for k, mb, ms in cases:
+        p = _params(k, mb, ms, r_ratio)
+        paper = ShaftBeamModel(p)
+        conv = MultiModeModel(p, shaft_modes=n_modes, beam_modes=n_modes, basis='converged')
+        pp, pc = _step_peaks(paper, p), _step_peaks(conv, p)
+        qp, qc = quasi_static_response(paper), quasi_static_response(conv)
+        rows.append({
+            'K': k, 'mu_b': mb, 'mu_s': ms, 'r_ratio': r_ratio,
+            **{f'peak_{key}_err': pp[key] / pc[key] - 1.0 for key in ('tip', 'shear',
+                                                                        'moment')},
+            'paper_qs_tip': qp['q_b'], 'converged_qs_tip': qc['q_b'],
+            'qs_tip_ratio': qp['q_b'] / qc['q_b'],
+            'paper_qs_shear': qp['root_shear'],
+            'qs_shear_err': qp['root_shear'] / qc['root_shear_inertial'] - 1.0,
+            'qs_moment_err': qp['root_moment'] / qc['root_moment_inertial'] - 1.0})
+    return rows
+
+
+def amplitude_maps(k_values, r_values, n_modes=8):
+    """
+    Quasi-static errors of the 1 + 1 model over (r / l_b, K).
+
+    The quasi-static beam answer of either model depends on K and r / l_b only (not on
+    mu_b, mu_s): the 1 + 1 model's through its beam mode, the converged model's not at all
+    beyond r.  The converged model is built once per r / l_b.
+
+    Parameters
+    ----------
+    k_values, r_values : array_like
+        Axes [-].
+    n_modes : int
+        Beam modes of the converged model.
+
+    Returns
+    -------
+    dict
+        'tip' (paper tip / converged tip [-]), 'shear', 'moment' (paper modal / converged
+        d'Alembert - 1 [-]), each of shape (len(r_values), len(k_values)).
+
+    """
+    shape = (len(r_values), len(k_values))
+    out = {key: np.full(shape, np.nan) for key in ('tip', 'shear', 'moment')}
+    for i, rr in enumerate(r_values):
+        qc = quasi_static_response(MultiModeModel(_params(1.0, 0.1, 0.1, rr), shaft_modes=1,
+                                                  beam_modes=n_modes, basis='converged'))
+        for j, k in enumerate(k_values):
+            qp = quasi_static_response(ShaftBeamModel(_params(k, 0.1, 0.1, rr)))
+            out['tip'][i, j] = qp['q_b'] / qc['q_b']
+            out['shear'][i, j] = qp['root_shear'] / qc['root_shear_inertial'] - 1.0
+            out['moment'][i, j] = qp['root_moment'] / qc['root_moment_inertial'] - 1.0
+    return out
+
+
+def plot_amplitude_maps(maps, k_values, r_values, path):
+    """
+    Quasi-static amplitude errors of the 1 + 1 model over K and r / l_b (three panels).
+
+    Parameters
+    ----------
+    maps : dict
+        From :func:`amplitude_maps`.
+    k_values, r_values : array_like
+        Axes [-].
+    path : str
+        PNG file.
+
+    """
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm
+
+    fig, axes = plt.subplots(1, 3, figsize=(12.0, 3.8), sharey=True, constrained_layout=True)
+    panels = (('tip', 'tip deflection, paper / converged [x]', None),
+              ('shear', 'root shear error [%]', (1.0, 5.0, 10.0, 20.0)),
+              ('moment', 'root moment error [%]', (0.5, 1.0, 2.0, 5.0)))
+    for ax, (key, title, levels) in zip(axes, panels):
+        if key == 'tip':
+            z = maps[key]
+            mesh = ax.pcolormesh(k_values, r_values, z, norm=LogNorm(vmin=1.0, vmax=100.0),
+                                 cmap='Reds', shading='nearest', rasterized=True)
+            cs = ax.contour(k_values, r_values, z, levels=[1.1, 2.0, 4.7, 20.0], colors='k',
+                            linewidths=0.7)
+            ax.clabel(cs, fmt='%g x', fontsize=7)
+        else:
+            z = 100.0 * maps[key]
+            mesh = ax.pcolormesh(k_values, r_values, z, vmin=-30.0, vmax=0.0,
+                                 cmap='Blues_r', shading='nearest', rasterized=True)
+            cs = ax.contour(k_values, r_values, np.abs(z), levels=list(levels), colors='k',
+                            linewidths=0.7)
+            ax.clabel(cs, fmt='%g %%', fontsize=7)
+        fig.colorbar(mesh, ax=ax, shrink=0.85)
+        ax.set_xscale('log')
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel('K (rigidity factor)')
+    axes[0].set_ylabel('r / l_b')
+    fig.suptitle('Paper model (eq. 32) vs converged: beam under a constant disk acceleration '
+                 '(quasi-static; any mu_b, mu_s)', fontsize=10)
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
 def write_csv(path, rows, digits=10):
     """Write a list of dicts as CSV (keys of the first row as header)."""
     with open(path, 'w', newline='') as f:
@@ -305,6 +454,14 @@ GRID_COLUMNS = [
     ('paper_err_beam', 'err beam mode', '%'), ('exact_w3', 'w3 exact', '.4f'),
     ('fem_max_diff', 'FE vs exact', '.1e'), ('converged_max_err', '8+8 vs exact', '.1e'),
 ]
+AMPLITUDE_COLUMNS = [
+    ('K', 'K', 'g'), ('mu_b', 'mu_b', 'g'), ('mu_s', 'mu_s', 'g'),
+    ('peak_tip_err', 'step: peak tip', '%'), ('peak_shear_err', 'step: peak root shear', '%'),
+    ('peak_moment_err', 'step: peak root moment', '%'),
+    ('paper_qs_tip', 'q-s tip paper', '.4f'), ('converged_qs_tip', 'q-s tip converged', '.4f'),
+    ('qs_tip_ratio', 'q-s tip ratio', '.2f'), ('qs_shear_err', 'q-s root shear', '%'),
+    ('qs_moment_err', 'q-s root moment', '%'),
+]
 CONV_COLUMNS = [('model', 'model', 's'), ('max_err_w1', 'max err w1', '.2e'),
                 ('max_err_w2', 'max err w2', '.2e'), ('max_err_w3', 'max err w3', '.2e')]
 
@@ -338,6 +495,19 @@ def main(argv=None):
     write_csv(os.path.join(out, 'fidelity_map.csv'), flat, digits=6)
     plot_maps(maps, k_values, mu_b_values, os.path.join(out, 'fidelity_map.png'))
 
+    amp = amplitude_rows()
+    write_csv(os.path.join(out, 'fidelity_amplitude.csv'), amp)
+    write_markdown(os.path.join(out, 'fidelity_amplitude.md'), amp, AMPLITUDE_COLUMNS)
+    r_values = np.linspace(0.0, 1.0, args.map_points[1])
+    amaps = amplitude_maps(k_values, r_values)
+    write_csv(os.path.join(out, 'fidelity_amplitude_map.csv'),
+              [{'r_ratio': float(rr), 'K': float(k),
+                **{f'paper_qs_{key}': float(amaps[key][i, j]) for key in amaps}}
+               for (i, rr), (j, k) in itertools.product(enumerate(r_values),
+                                                        enumerate(k_values))], digits=6)
+    plot_amplitude_maps(amaps, k_values, r_values,
+                        os.path.join(out, 'fidelity_amplitude_map.png'))
+
     e1 = np.array([r['paper_err_w1'] for r in rows])
     e2 = np.array([r['paper_err_w2'] for r in rows])
     eb = np.array([r['paper_err_beam'] for r in rows])
@@ -357,6 +527,12 @@ def main(argv=None):
         print(f'mu_s = {ms:g}: both frequencies within 5 % for every mu_b: {limit}; '
               f'|err w1| {100 * np.nanmin(np.abs(maps["w1"][a])):.1f} .. '
               f'{100 * np.nanmax(np.abs(maps["w1"][a])):.1f} %')
+    for key in ('peak_tip_err', 'peak_shear_err', 'peak_moment_err', 'qs_tip_ratio',
+                'qs_shear_err', 'qs_moment_err'):
+        v = np.array([r[key] for r in amp])
+        fmt = (lambda x: f'{x:.2f} x') if key == 'qs_tip_ratio' else \
+            (lambda x: f'{100 * x:+.1f} %')
+        print(f'paper cases, {key}: {fmt(v.min())} .. {fmt(v.max())}')
     print(f'wrote {out}')
     return 0
 

@@ -51,7 +51,7 @@ from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import Marker
 
-from . import cdr, node_params
+from . import cdr, model_fidelity, node_params
 from .presets import PresetError
 from .sim_core import beam_shape_matrix, JOINT_NAMES, NS_PER_S, Simulator
 
@@ -197,6 +197,9 @@ class SimNode(Node):
             f'Omega = {p.omega_ref:g} rad/s; {c.command_mode} mode, physics '
             f'{c.physics_rate_hz} Hz, control {c.publish_rate_hz:g} Hz, '
             + ('lockstep' if self._lockstep else f'realtime_factor {self._rtf:g}'))
+        for line in model_fidelity.model_summary(p, c.shaft_modes, c.beam_modes,
+                                                 c.model_basis, c.command_mode):
+            self.get_logger().info(line)
         options = [name for name, on in (
             ('centrifugal stiffening', c.centrifugal_stiffening),
             (f'encoders {c.sensor_encoder_counts_per_rev} counts/rev',

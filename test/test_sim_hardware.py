@@ -102,7 +102,7 @@ def test_voltage_step_matches_motor_stepper_offline(inductance):
     rate, spp = 1000, 10
     sim = _srv02(command_mode='voltage', physics_rate_hz=rate, publish_rate_hz=rate // spp,
                  current_limit=1.0, motor_L_m=inductance, command_timeout=0.0,
-                 position_limit=1e3)
+                 position_limit=1e3, model_basis='paper', shaft_modes=1, beam_modes=1)
     assert sim.set_command(12.0) == (True, 'clamped') and sim.command == 10.0
     p = sim.config.params
     motor = DCMotorParams(R_m=R_M, k_t=K_T, k_m=K_M, gear_ratio=K_G, gear_efficiency=ETA_G,
