@@ -45,6 +45,13 @@ RATIO_TOLERANCE = 0.15
 DISK_EFFECT_LIMIT = 0.1
 SAME_AMPLITUDE_LIMIT = 1.5
 LOW_AMPLITUDE_LIMIT = 0.1
+PRESENT_LIMIT = 1e-3
+"""A damped component at least this fraction of the dominant one is present (round-off
+components of a pure mode are ~1e-10)."""
+QUICK_FRACTION = 1.0 / 3.0
+"""'Quickly damped': settled (SETTLING_FRACTION) within this fraction of the horizon."""
+PENCIL_SAMPLES = 1500
+PENCIL_TOLERANCE = 1e-8
 
 MEASURES = {
     'peak': 'max |x(tau)| over the whole horizon 0 <= tau <= tau_end (samples every dtau)',
@@ -61,7 +68,19 @@ MEASURES = {
               f'1 - {TREND_TOLERANCE:g}, "does not change" |ratio - 1| <= '
               f'{TREND_TOLERANCE:g}'),
     'secondary': ('|FFT| peak above 1.5 times the dominant frequency over the dominant '
-                  '|FFT| peak (relative size of a coexisting higher-frequency component)'),
+                  '|FFT| peak (kept for reference: a pure damped mode has a leakage tail '
+                  'here, ~1e-3, so it cannot tell a second component from none)'),
+    'components': ('free vibrations: the signal decomposed into damped exponentials by the '
+                   f'matrix-pencil method (<= {PENCIL_SAMPLES} samples, singular values '
+                   f'above {PENCIL_TOLERANCE:g} of the largest); the dominant component '
+                   '(largest RMS over the horizon) gives mode_freq [rad per unit tau], '
+                   'mode_decay sigma [per unit tau] and mode_zeta = sigma / |s|; '
+                   'coexist_q_b is the RMS of the largest component above 1.5 times the '
+                   'dominant frequency over that of the dominant one (0 if none)'),
+    'disk_effect_same_as_peak_q_s': ('theta_d - theta_m = phi_s(l_s) q_s: between two '
+                                     'figures with the same mu_s the disk_effect ratio is '
+                                     'the peak_q_s ratio identically, so it is no separate '
+                                     'evidence there'),
 }
 
 
@@ -292,6 +311,93 @@ def settling_time(tau, x, fraction=SETTLING_FRACTION, period=0.0):
     return float(tau[last])
 
 
+def damped_components(tau, x, max_components=8, tolerance=PENCIL_TOLERANCE,
+                      samples=PENCIL_SAMPLES):
+    """
+    Decompose x(tau) into damped exponentials (matrix-pencil method).
+
+    x_k = sum_i c_i z_i^k on a decimated uniform grid; the number of terms is the number of
+    singular values of the Hankel matrix above tolerance times the largest (at most
+    2 max_components + 1).  A conjugate pair is one oscillating component.
+
+    Parameters
+    ----------
+    tau : numpy.ndarray
+        Uniform sample times [-].
+    x : numpy.ndarray
+        Signal.
+    max_components : int
+        Largest number of oscillating components.
+    tolerance : float
+        Relative singular-value threshold [-].
+    samples : int
+        The signal is decimated to at most this many samples (frequencies must stay below
+        pi / (step dtau) of the decimated grid).
+
+    Returns
+    -------
+    list of dict
+        'freq' [rad per unit tau] (>= 0), 'decay' sigma [per unit tau] (x ~ e^(-sigma tau)),
+        'zeta' = sigma / |s| [-], 'amplitude' (initial amplitude, 2 |c| for a pair) and
+        'rms' (its RMS over the horizon), sorted by decreasing rms (the first is the
+        dominant component of the plotted signal).
+
+    """
+    tau = np.asarray(tau, dtype=float)
+    x = np.asarray(x, dtype=float)
+    step = max(1, int(math.ceil(x.size / samples)))
+    xs = x[::step]
+    dt = (tau[1] - tau[0]) * step
+    n = xs.size
+    if n < 8 or not np.all(np.isfinite(xs)) or not np.any(xs):
+        return []
+    ell = min(n // 3, 8 * max_components + 4)       # pencil width: a few times the order
+    hank = np.lib.stride_tricks.sliding_window_view(xs, ell + 1)
+    _, sv, vh = np.linalg.svd(hank, full_matrices=False)
+    order = int(min(np.count_nonzero(sv > tolerance * sv[0]), 2 * max_components + 1))
+    v = vh[:order].T
+    z = np.linalg.eigvals(np.linalg.pinv(v[:-1]) @ v[1:])
+    vander = z[None, :] ** np.arange(n)[:, None]
+    c = np.linalg.lstsq(vander, xs.astype(complex), rcond=None)[0]
+    s = np.log(z) / dt
+    span = tau[-1] - tau[0]
+    out = []
+    for si, ci in zip(s, c):
+        if si.imag < -1e-12:
+            continue                            # the conjugate of a pair listed once
+        pair = si.imag > 1e-12
+        mag = abs(si)
+        amp = float((2.0 if pair else 1.0) * abs(ci))
+        g = 2.0 * (-si.real) * span             # mean of e^(-2 sigma tau) over the span
+        mean_sq = 1.0 if abs(g) < 1e-12 else -math.expm1(-g) / g
+        out.append({'freq': float(si.imag), 'decay': float(-si.real),
+                    'zeta': float(-si.real / mag) if mag > 0 else 0.0, 'amplitude': amp,
+                    'rms': amp * math.sqrt(mean_sq * (0.5 if pair else 1.0))})
+    return sorted(out, key=lambda d: -d['rms'])
+
+
+def coexisting_ratio(components):
+    """
+    Largest component above 1.5 times the dominant frequency over the dominant one, by RMS [-].
+
+    Parameters
+    ----------
+    components : list of dict
+        From :func:`damped_components`.
+
+    Returns
+    -------
+    float
+        The amplitude ratio (0 when there is no such component).
+
+    """
+    if not components:
+        return 0.0
+    dom = components[0]
+    high = [c['rms'] for c in components[1:] if c['freq'] > 1.5 * dom['freq']]
+    return max(high) / dom['rms'] if high else 0.0
+
+
 def measure(series, settings=Settings()):
     """
     Measure one simulated case.
@@ -321,7 +427,18 @@ def measure(series, settings=Settings()):
         if c == 'q_b':
             out['secondary_q_b'] = secondary_ratio(tau, series[c], w_min, spec)
     dth = peak(series['theta_d'] - series['theta_m'])
-    out['disk_effect'] = dth / settings.theta_max if peak(series['theta_m']) > 0 else None
+    forced = peak(series['theta_m']) > 0
+    out['disk_effect'] = dth / settings.theta_max if forced else None
+    if not forced:
+        for c in ('q_s', 'q_b'):
+            comps = damped_components(tau, series[c])
+            dom = comps[0] if comps else {'freq': math.nan, 'decay': math.nan,
+                                          'zeta': math.nan}
+            out['mode_freq_' + c] = dom['freq']
+            out['mode_decay_' + c] = dom['decay']
+            out['mode_zeta_' + c] = dom['zeta']
+            if c == 'q_b':
+                out['coexist_q_b'] = coexisting_ratio(comps)
     return out
 
 
@@ -351,16 +468,36 @@ def _pair(m, a, b, quantity, word):
     return out, out['ok']
 
 
+def _disk_effect_pair(m, a, b, mu_s):
+    """
+    'disk_effect decreased' between Figs. a and b, judged as separate evidence or not.
+
+    theta_d - theta_m = phi_s(l_s) q_s with phi_s a function of mu_s alone: when the two
+    figures share mu_s (only mu_b changes) the disk_effect ratio is the peak_q_s ratio
+    identically, and the sub-claim is reported as implied by peak_q_s (it passes only if
+    the disk signals themselves show the decrease).  When mu_s differs, it is an
+    independent measurement.
+    """
+    values, ok = _pair(m, a, b, 'disk_effect', 'decreased')
+    same = mu_s[a] == mu_s[b]
+    values['same_as_peak_q_s'] = same
+    return values, ok
+
+
 def _check_trends(m, a, b, wanted):
     """Check [(quantity, word), ...] between Figs. a and b; return (values, ok)."""
     values, ok = {}, True
+    mu_s = {fig: case[2] for fig, case in STEP_FIGURES.items()}
     for q, word in wanted:
-        values[q], good = _pair(m, a, b, q, word)
+        if q == 'disk_effect':
+            values[q], good = _disk_effect_pair(m, a, b, mu_s)
+        else:
+            values[q], good = _pair(m, a, b, q, word)
         ok = ok and good
     return values, ok
 
 
-def _claim_specs():
+def _claim_specs(tau_end=Settings().tau_end):
     """Each section-3 statement: id, figures, quote, criterion and its check."""
     beta = float(modal.beam_roots(0.1)[0])
 
@@ -382,14 +519,23 @@ def _claim_specs():
         ok = abs(r1 / 10 - 1) <= RATIO_TOLERANCE and abs(r2 / 40 - 1) <= RATIO_TOLERANCE
         return v, ok
 
-    def c_free_fd(fig, coord):
-        def check(m, f):
-            fr = [f[fig][k]['freq_' + coord] for k in FREE_K]
+    def c_free_fd(m, f):
+        # Figs. 12 and 13 state the same trend for the coordinate each plots (q_s after
+        # q_b(0), q_b after q_s(0)); both coordinates carry the same two modes, so this is
+        # one claim checked on both figures, not two.
+        v, ok = {'K': list(FREE_K)}, True
+        for fig, coord in ((12, 'q_s'), (13, 'q_b')):
+            fr = [f[fig][k]['mode_freq_' + coord] for k in FREE_K]
+            dec = [f[fig][k]['mode_decay_' + coord] for k in FREE_K]
             st = [f[fig][k]['settle_' + coord] for k in FREE_K]
-            v = {'K': list(FREE_K), 'freq_' + coord: fr, 'settle_' + coord: st}
-            ok = fr[0] > fr[1] > fr[2] and _settle(st[0]) < _settle(st[1]) < _settle(st[2])
-            return v, ok
-        return check
+            v[f'fig{fig}'] = {'mode_freq_' + coord: fr, 'mode_decay_' + coord: dec,
+                              'mode_zeta_' + coord: [f[fig][k]['mode_zeta_' + coord]
+                                                     for k in FREE_K],
+                              'settle_' + coord: st}
+            quick = st[0] is not None and st[0] <= QUICK_FRACTION * tau_end
+            ok = (ok and fr[0] > fr[1] > fr[2] and dec[0] > dec[1] > dec[2] and quick
+                  and st[-1] is None)
+        return v, ok
 
     def c_free_same(m, f):
         pk = [f[12][k]['peak_q_s'] for k in FREE_K]
@@ -401,11 +547,15 @@ def _claim_specs():
         return {'K': list(FREE_K), 'peak_q_b': pk}, pk[0] > pk[1] > pk[2]
 
     def c_free_coexist(m, f):
-        r = f[13][FREE_K[-1]]['secondary_q_b']
-        return {'K': FREE_K[-1], 'secondary_q_b': r}, 0.0 < r < LOW_AMPLITUDE_LIMIT
+        r = f[13][FREE_K[-1]]['coexist_q_b']
+        return ({'K': FREE_K[-1], 'coexist_q_b': r},
+                PRESENT_LIMIT <= r < LOW_AMPLITUDE_LIMIT)
 
-    fd_crit = ('dominant frequency of {c} decreases and settling time of {c} increases '
-               'strictly as K increases (0.1, 1, 5)')
+    fd_crit = ('Figs. 12 (q_s) and 13 (q_b), one claim: frequency and decay rate of the '
+               'dominant damped component decrease strictly as K increases (0.1, 1, 5), '
+               f'K = 0.1 settles within {QUICK_FRACTION:.3g} of the horizon, K = 5 does '
+               'not settle within it (mode_zeta shows whether the faster decay is more '
+               'than the constant damping ratio)')
     return [
         ('beta_b_K0.1', [3, 4, 5], 'the rigidity factor K is assumed as 0.1, which will give '
          '(beta_b l_b)_1 = 1.7227', 'first root of eq. (28) at K = 0.1 rounds to 1.7227',
@@ -438,19 +588,16 @@ def _claim_specs():
          'K = 1, and 40 times bigger for K = 5 than the vibration amplitudes of the case for '
          'K = 0.1', f'peak_q_s ratios Fig. 6 / Fig. 3 and Fig. 9 / Fig. 3 within '
          f'{RATIO_TOLERANCE:.0%} of 10 and 40', c_ratio),
-        ('free_qb_freq_damping', [12], 'If the shaft is relatively rigid, high frequency but '
-         'quickly damped shaft vibration is excited. If the shaft is relatively flexible, '
-         'low-frequency sustained vibration is excited', fd_crit.format(c='q_s'),
-         c_free_fd(12, 'q_s')),
+        ('free_freq_damping', [12, 13], 'If the shaft is relatively rigid, high frequency '
+         'but quickly damped shaft [Fig. 12; beam, Fig. 13] vibration is excited. If the '
+         'shaft is relatively flexible, low-frequency sustained vibration is excited',
+         fd_crit, c_free_fd),
         ('free_qb_same_amplitude', [12], 'for all cases the amplitudes are almost same',
          f'max/min of peak_q_s over the three K <= {SAME_AMPLITUDE_LIMIT:g}', c_free_same),
-        ('free_qs_freq_damping', [13], 'If the shaft is relatively rigid, high frequency, '
-         'quickly damped beam vibration is excited. If the shaft is relatively [flexible], '
-         '[low] frequency sustained beam vibration is excited', fd_crit.format(c='q_b'),
-         c_free_fd(13, 'q_b')),
         ('free_qs_coexisting', [13], '[flexible shaft:] high-frequency and very low amplitude '
-         'vibration of the beam coexists', f'K = 5: 0 < secondary_q_b < '
-         f'{LOW_AMPLITUDE_LIMIT:g}', c_free_coexist),
+         'vibration of the beam coexists', f'K = 5: a damped component above 1.5 times the '
+         f'dominant frequency with {PRESENT_LIMIT:g} <= coexist_q_b < '
+         f'{LOW_AMPLITUDE_LIMIT:g} of the dominant one', c_free_coexist),
         ('free_qs_beam_smaller', [13], 'Beam vibration amplitudes get smaller while the shaft '
          'flexibility is increased', 'peak_q_b decreases strictly with K (0.1 > 1 > 5)',
          c_free_small),
@@ -509,7 +656,7 @@ def evaluate(runs_by_forcing, settings=Settings()):
             cases[fc][f'fig{fig:02d}'] = [dict(K=k, mu_b=0.1, mu_s=0.1, initial={init: 0.1},
                                                **v) for k, v in by_k.items()]
     claims = []
-    for cid, figs, quote, crit, check in _claim_specs():
+    for cid, figs, quote, crit, check in _claim_specs(settings.tau_end):
         res = {}
         for fc, (m, f) in meas.items():
             values, ok = check(m, f)
@@ -573,8 +720,10 @@ def _brief(values):
         if k in ('paper', 'K'):
             continue
         if isinstance(v, dict):
-            inner = ', '.join(_fmt(vv) if kk == 'ok' else f'{kk} {_fmt(vv)}'
-                              for kk, vv in v.items() if kk != 'expected')
+            inner = ', '.join(
+                _fmt(vv) if kk == 'ok' else
+                f'{kk} {("yes" if vv else "no") if isinstance(vv, bool) else _fmt(vv)}'
+                for kk, vv in v.items() if kk != 'expected')
             parts.append(f'{k} ({inner})')
         else:
             parts.append(f'{k} {_fmt(v)}')
