@@ -67,9 +67,8 @@ def main(argv=None):
     args = ap.parse_args(argv)
     rows = []
     for name in PRESETS:
-        for label, over in (('preset', {}), ('paper 1+1', {'model_basis': 'paper',
-                                                            'shaft_modes': 1,
-                                                            'beam_modes': 1})):
+        paper = {'model_basis': 'paper', 'shaft_modes': 1, 'beam_modes': 1}
+        for label, over in (('preset', {}), ('paper 1+1', paper)):
             v = _values(name, **over)
             sim, stats = _time(v, args.periods)
             rows.append({'preset': name, 'model': label, 'basis': v['model_basis'],

@@ -259,8 +259,8 @@ def amplitude_rows(cases=PAPER_CASES, r_ratio=MAP_R_RATIO, n_modes=8):
         qp, qc = quasi_static_response(paper), quasi_static_response(conv)
         rows.append({
             'K': k, 'mu_b': mb, 'mu_s': ms, 'r_ratio': r_ratio,
-            **{f'peak_{key}_err': pp[key] / pc[key] - 1.0 for key in ('tip', 'shear',
-                                                                        'moment')},
+            **{f'peak_{key}_err': pp[key] / pc[key] - 1.0
+               for key in ('tip', 'shear', 'moment')},
             'paper_qs_tip': qp['q_b'], 'converged_qs_tip': qc['q_b'],
             'qs_tip_ratio': qp['q_b'] / qc['q_b'],
             'paper_qs_shear': qp['root_shear'],

@@ -27,7 +27,8 @@ divisions by zero.  The mass matrix normalised by J_T is (MODEL_NOTES.md)
 
 with stiffness diag(0, k_psi, mu_b I2 w_b^2), k_psi = beta_s^2 mu_b / (mu_s K) and
 w_b = (beta_b l_b)^2.  beta_s solves beta_s tan beta_s = J_s / J_end: J_end = J_T as eq. (24)
-prints it (``shaft_end_inertia='paper'``, the default) or J_d + J_bo ('physical').  Dividing its last two rows by 1 and mu_b I2 gives eq. (32).
+prints it (``shaft_end_inertia='paper'``, the default) or J_d + J_bo ('physical').
+Dividing its last two rows by 1 and mu_b I2 gives eq. (32).
 
 Two input forms:
 - ``'position'``: the servo (omega_c, zeta_c) closes the loop on theta_m; the input is the

@@ -82,7 +82,7 @@ def quasi_static_response(model, accel=1.0):
 
 def compare(params, n_modes=REFERENCE_MODES):
     """
-    The 1 + 1 model (eq. 32, params.shaft_end_inertia) against the converged references.
+    Compare the 1 + 1 model (eq. 32, params.shaft_end_inertia) with the converged references.
 
     Parameters
     ----------
@@ -187,6 +187,6 @@ def model_summary(params, shaft_modes=1, beam_modes=1, basis='paper', command_mo
                  f'shaft_modes:={SUGGESTED_MODES} -p beam_modes:={SUGGESTED_MODES} '
                  '(docs/fidelity.md)'
                  + ('' if p.shaft_end_inertia == 'physical' else
-                    "; or keep 1 + 1 with -p shaft_end_inertia:=physical (first "
+                    '; or keep 1 + 1 with -p shaft_end_inertia:=physical (first '
                     'frequency only)'))
     return lines

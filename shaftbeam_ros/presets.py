@@ -138,11 +138,11 @@ PARAMETERS = (
        'shaftbeam_ros.multimode)', group='structure'),
     _s('model_basis', 'paper', None, "mode basis: 'paper' (eq. 32) or one offered by "
        'shaftbeam_ros.multimode', group='structure'),
-    _s('shaft_end_inertia', 'paper', SHAFT_END_INERTIA, "end inertia of the shaft in the "
+    _s('shaft_end_inertia', 'paper', SHAFT_END_INERTIA, 'end inertia of the shaft in the '
        "1 + 1 model's eq. (24): paper = J_T as printed (beta_s tan beta_s = mu_s; the paper's "
        'Tables 1-2 and figures), physical = J_d + J_bo, the inertia really at the shaft end '
        '(first-frequency error -0.1 to -1.3 % instead of -5 to -15 % on the paper grid); '
-       "ignored by model_basis converged", group='structure'),
+       'ignored by model_basis converged', group='structure'),
     # -- servo (position mode)
     _d('servo_omega_c', 0.0, 'rad/s', 0.0, 1.0e6, 'servo closed-loop natural frequency '
        "omega_c; 0 = the paper's 0.06 Omega", group='servo'),
