@@ -53,6 +53,7 @@ from visualization_msgs.msg import Marker
 
 from . import cdr, node_params
 from ..parameters.presets import PresetError
+from ..physics import model_fidelity
 from ..sim.core import beam_shape_matrix, JOINT_NAMES, NS_PER_S, Simulator
 
 TOPICS = ('joint_states', 'beam_root_wrench', 'clock', 'diagnostics', 'beam_marker')
@@ -201,6 +202,9 @@ class SimNode(Node):
             f'Omega = {p.omega_ref:g} rad/s; {c.command_mode} mode, physics '
             f'{c.physics_rate_hz} Hz, control {c.publish_rate_hz:g} Hz, '
             + ('lockstep' if self._lockstep else f'realtime_factor {self._rtf:g}'))
+        for line in model_fidelity.model_summary(p, c.shaft_modes, c.beam_modes,
+                                                 c.model_basis, c.command_mode):
+            self.get_logger().info(line)
         options = [name for name, on in (
             ('centrifugal stiffening', c.centrifugal_stiffening),
             (f'encoders {c.sensor_encoder_counts_per_rev} counts/rev',
