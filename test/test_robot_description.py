@@ -123,7 +123,7 @@ def test_urdf_parses_and_is_sized_as_the_preset(preset):
     np.testing.assert_allclose(poses['beam_tip'][1], [r + p.beam_length, 0, 0], atol=1e-12)
 
 
-def test_ros2_control_block_lists_true_joint_quantities_only():
+def test_ros2_control_block_declares_what_the_topic_system_writes():
     text = _urdf(ros2_control='true', joint_states_topic='/rig1/rig_joint_states',
                  joint_commands_topic='/rig1/joint_command')
     robot = _parsed(text)
@@ -146,7 +146,7 @@ def test_ros2_control_block_lists_true_joint_quantities_only():
                for n, j in joints.items()}
     assert state == {'motor': ['position', 'velocity', 'effort'],
                      'shaft_twist': ['position', 'velocity', 'effort'],
-                     'beam_tip': ['position', 'velocity']}
+                     'beam_tip': ['position', 'velocity', 'effort']}
     assert command == {'motor': ['position'], 'shaft_twist': [], 'beam_tip': []}
     assert 'disk' not in joints
     # without ros2_control:=true there is no block (robot_state_publisher / RViz only)

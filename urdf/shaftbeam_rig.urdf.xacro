@@ -138,9 +138,13 @@
   </link>
 
   <xacro:if value="$(arg ros2_control)">
-    <!-- Only true joint quantities are state interfaces: the motor torque and the shaft
-         torque are the efforts of their joints; beam_tip has no effort interface (the
-         joint_states effort there is the root shear F_y, not a force along the joint). -->
+    <!-- Every listed joint declares position, velocity and effort state interfaces: the
+         topic system's read() (joint_state_topic_hardware_interface, the Jazzy release)
+         sets all three from the sim's joint_states and throws on an undeclared one.
+         Efforts: motor = motor torque [N m], shaft_twist = shaft torque on the disk [N m]
+         (both true joint efforts), beam_tip = root shear F_y [N] (NOT a force along the
+         prismatic joint: it is the load the disk exerts on the beam root).  'disk' (theta_d
+         = motor + shaft_twist, effort the root moment M_z) is not listed (no such joint). -->
     <ros2_control name="shaftbeam_rig" type="system">
       <hardware>
         <plugin>$(arg hardware_plugin)</plugin>
@@ -163,6 +167,7 @@
       <joint name="beam_tip">
         <state_interface name="position"/>
         <state_interface name="velocity"/>
+        <state_interface name="effort"/>
       </joint>
     </ros2_control>
   </xacro:if>
