@@ -217,6 +217,7 @@ class Loop:
         self.system, self.controller = system, controller
         self.lock = threading.Lock()
         self.samples, self.sent = [], []
+        self.t0 = None
         self.pub = ros.node.create_publisher(JointState, 'joint_command', QoSProfile(depth=1))
         self.sub = ros.node.create_subscription(JointState, 'joint_states', self._on_state,
                                                 qos_profile_sensor_data)
@@ -225,7 +226,11 @@ class Loop:
         with self.lock:
             self.system.latest = msg
             self.system.read()
+            # controller time from the first sample seen (the sim ran before we joined)
             t = stamp_ns(msg.header.stamp) / 1e9
+            if self.t0 is None:
+                self.t0 = t
+            t -= self.t0
             self.controller(self.system, t)
             out = self.system.write()
             self.samples.append((t, list(msg.position), list(msg.effort)))
@@ -246,8 +251,8 @@ def _run(ros_domain, sim_args, system, controller, until):
         loop = Loop(ros, system, controller)
         wait_until(lambda: loop.pub.get_subscription_count() >= 1
                    and loop.sub.get_publisher_count() >= 1, what='the sim on the graph')
-        wait_until(lambda: loop.sim_time() >= until, timeout=60, what=f'sim time {until} s')
-        t_end = loop.sim_time()
+        wait_until(lambda: loop.sim_time() >= until, timeout=60, what=f'{until} s of samples')
+        t_end = loop.sim_time() + loop.t0
         last = diags.wait_for_match(
             lambda m: float(diag_values(m)['sim_time_s']) >= t_end - 1e-9, timeout=10)
     assert sim.returncode == 0, sim.describe()
