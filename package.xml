@@ -22,9 +22,21 @@
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
-  <!-- only for launch/sim.launch.py on a full install; nothing else needs them -->
+  <!-- only for launch/*.launch.py on a full install; nothing else needs them -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
+  <!-- robot description, RViz (rviz:=true) and ros2_control (launch/ros2_control.launch.py).
+       The topic-based system: rosdistro jazzy dropped the key topic_based_ros2_control
+       (Oct 2025); its successor joint_state_topic_hardware_interface also registers the
+       plugin name topic_based_ros2_control/TopicBasedSystem that urdf/ uses. -->
+  <exec_depend>robot_state_publisher</exec_depend>
+  <exec_depend>xacro</exec_depend>
+  <exec_depend>rviz2</exec_depend>
+  <exec_depend>controller_manager</exec_depend>
+  <exec_depend>joint_state_topic_hardware_interface</exec_depend>
+  <exec_depend>joint_state_broadcaster</exec_depend>
+  <exec_depend>forward_command_controller</exec_depend>
+  <exec_depend>joint_trajectory_controller</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
@@ -40,6 +52,7 @@
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-colcon-common-extensions</test_depend>
+  <test_depend>urdfdom_py</test_depend>
   <!-- the experiment tests also read bags with mcap + mcap-ros2-support (pip only, README) -->
 
   <export>

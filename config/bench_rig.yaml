@@ -20,7 +20,7 @@
 # 0.5-2 %), servo bandwidth 1 Hz (below the first elastic mode) with zeta_c = 0.7, and the
 # limits.  Derived (for reference): J_T = 7.74662e-3 kg m^2, K = 0.0677, mu_b = 2.18,
 # mu_s = 3.88e-5, Omega = 11.666 rad/s; elastic modes with the motor held at 5.1 Hz and 44 Hz.
-sim_node:
+/**/sim_node:
   ros__parameters:
     model_units: physical
     EI: 1.1483333333333337

@@ -13,7 +13,7 @@
 #   omega_ref = Omega = sqrt(EI / (m_b l_b^4)) = 11.6661 rad/s
 #   inertia_ref = J_T = m_b l_b^3 / mu_b = 0.016875 kg m^2 / 0.3 = 0.05625 kg m^2
 #   servo_omega_c = 0.06 Omega = 0.699968 rad/s
-sim_node:
+/**/sim_node:
   ros__parameters:
     model_units: nondimensional
     K: 0.1

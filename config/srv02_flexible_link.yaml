@@ -8,7 +8,7 @@
 #   [FLEX]   Quanser, config_flexgage_exp.m and setup_flexlink_exp.m (rotary flexible link
 #            courseware setup scripts).
 #   [ASSUMED] not published: chosen and documented in docs/hardware.md.
-sim_node:
+/**/sim_node:
   ros__parameters:
     # -- flexible link = the beam
     l_b: 0.381              # m, link length 15 in [FLEX: Link_L = 0.0254 * 15]

@@ -22,12 +22,14 @@ ROS parameter declarations and ``docs/interface.md`` prints it
 
 A preset is a YAML file in the standard ROS parameter-file form::
 
-    sim_node:
+    /**/sim_node:
       ros__parameters:
         K: 1.0
         ...
 
-so it can also be given to ``--params-file``.  It is read with ``yaml.safe_load`` and checked
+so it can also be given to ``--params-file``: rcl applies a ``/**/sim_node`` block to a node
+named sim_node in any namespace (``-r __ns:=/rig1``), a plain ``sim_node`` block only to
+``/sim_node``.  The package's own loader reads both keyings (and ``/**``).  It is read with ``yaml.safe_load`` and checked
 key by key: unknown keys, wrong types, out-of-range values and inconsistent model sets are
 errors that name the file and the key (:class:`PresetError`).  An integer is accepted for a
 double (sim_node turns ``K: 1`` into 1.0), and ``1e3`` is a float as in ROS's own parser.
@@ -433,10 +435,36 @@ _Loader.add_implicit_resolver(
     list('-+0123456789.'))
 
 
+def parameters_block(doc, path=None):
+    """
+    Return the ``ros__parameters`` mapping of the sim_node block of a parsed parameter file.
+
+    Parameters
+    ----------
+    doc : object
+        The parsed YAML document.
+    path : str or pathlib.Path, optional
+        The file, for the error messages.
+
+    Returns
+    -------
+    dict
+        The parameters as given (not validated).
+
+    Raises
+    ------
+    PresetError
+        If there is not exactly one block for sim_node: ``/**/sim_node``, ``sim_node``,
+        ``/<namespace>/sim_node`` or ``/**``.
+
+    """
+    return _parameters_block(doc, path)
+
+
 def _parameters_block(doc, path):
     if not isinstance(doc, dict) or not doc:
-        raise PresetError("not a ROS parameter file: expected 'sim_node: ros__parameters: "
-                          "{...}' at the top", path)
+        raise PresetError("not a ROS parameter file: expected '/**/sim_node: "
+                          "ros__parameters: {...}' at the top", path)
     blocks = [(k, v) for k, v in doc.items()
               if isinstance(v, dict) and 'ros__parameters' in v]
     if len(blocks) != len(doc):

@@ -108,6 +108,15 @@ def test_every_console_script_resolves_like_ros2_run(install, monkeypatch):
     share = install / PKG / 'share' / PKG
     assert (share / 'package.xml').is_file()
     assert (share / 'config' / 'paper_fig6.yaml').is_file()
+    # robot description, RViz config, controllers and launch files (ros2 launch / xacro
+    # find them in share, through the ament index)
+    for rel in ('urdf/shaftbeam_rig.urdf.xacro', 'rviz/shaftbeam.rviz',
+                'config/ros2_control/shaftbeam_controllers.yaml', 'launch/sim.launch.py',
+                'launch/ros2_control.launch.py'):
+        assert (share / rel).is_file(), f'{rel} not installed in {share}'
+        assert (share / rel).read_bytes() == (REPO / rel).read_bytes(), rel
+    from ament_index_python.packages import get_package_share_directory
+    assert Path(get_package_share_directory(PKG)) == share
     if missing:
         pytest.xfail(f'modules not written yet (their scripts are installed): {missing}')
 

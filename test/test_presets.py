@@ -103,7 +103,8 @@ def test_bench_rig_numbers_follow_from_the_cited_constants():
 def test_all_own_presets_are_ros_parameter_files():
     for name in [f'paper_fig{n}' for n in PAPER_FIGURES] + ['bench_rig']:
         doc = yaml.safe_load((CONFIG / f'{name}.yaml').read_text())
-        assert list(doc) == ['sim_node'] and list(doc['sim_node']) == ['ros__parameters']
+        # keyed for any namespace (rcl applies '/**/sim_node' to /rig1/sim_node too)
+        assert list(doc) == ['/**/sim_node'] and list(doc['/**/sim_node']) == ['ros__parameters']
         assert name in presets.list_presets()
 
 
