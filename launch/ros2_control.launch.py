@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""
+r"""
 Run the simulated rig under ros2_control (apt Jazzy installs).
 
     ros2 launch shaftbeam_ros ros2_control.launch.py rviz:=true
@@ -101,8 +101,8 @@ def launch_setup(context):
                                      *(['--inactive'] if inactive else [])],
                           ros_arguments=log, output='screen'))
     if rviz:
-        topics = [(f'/{t}', t) for t in ('robot_description', 'beam_marker',
-                                          'beam_root_wrench')] if ns else []
+        names = ('robot_description', 'beam_marker', 'beam_root_wrench')
+        topics = [(f'/{t}', t) for t in names] if ns else []
         nodes.append(Node(package='rviz2', executable='rviz2', namespace=ns,
                           arguments=['-d', str(rd.share_file(rd.RVIZ_CONFIG))],
                           parameters=[sim_time], remappings=tf + topics,

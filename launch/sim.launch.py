@@ -88,10 +88,11 @@ def launch_setup(context):
                           namespace=ns, parameters=[{'robot_description': urdf,
                                                      'use_sim_time': use_sim_time}],
                           remappings=tf, ros_arguments=log, output='screen'))
-        topics = [(f'/{t}', t) for t in ('robot_description', 'beam_marker',
-                                          'beam_root_wrench')] if ns else []
+        names = ('robot_description', 'beam_marker', 'beam_root_wrench')
+        topics = [(f'/{t}', t) for t in names] if ns else []
         nodes.append(Node(package='rviz2', executable='rviz2', namespace=ns,
-                          arguments=['-d', str(rd.share_file(rd.RVIZ_CONFIG))], ros_arguments=log,
+                          arguments=['-d', str(rd.share_file(rd.RVIZ_CONFIG))],
+                          ros_arguments=log,
                           parameters=[{'use_sim_time': use_sim_time}],
                           remappings=tf + topics, output='screen'))
     return nodes

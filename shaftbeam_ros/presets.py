@@ -29,10 +29,11 @@ A preset is a YAML file in the standard ROS parameter-file form::
 
 so it can also be given to ``--params-file``: rcl applies a ``/**/sim_node`` block to a node
 named sim_node in any namespace (``-r __ns:=/rig1``), a plain ``sim_node`` block only to
-``/sim_node``.  The package's own loader reads both keyings (and ``/**``).  It is read with ``yaml.safe_load`` and checked
-key by key: unknown keys, wrong types, out-of-range values and inconsistent model sets are
-errors that name the file and the key (:class:`PresetError`).  An integer is accepted for a
-double (sim_node turns ``K: 1`` into 1.0), and ``1e3`` is a float as in ROS's own parser.
+``/sim_node``.  The package's own loader reads both keyings (and ``/**``).  It is read
+with ``yaml.safe_load`` and checked key by key: unknown keys, wrong types, out-of-range
+values and inconsistent model sets are errors that name the file and the key
+(:class:`PresetError`).  An integer is accepted for a double (sim_node turns ``K: 1`` into
+1.0), and ``1e3`` is a float as in ROS's own parser.
 """
 
 from dataclasses import dataclass

@@ -48,8 +48,7 @@ def test_a_preset_applies_to_a_namespaced_rig(ros_domain):
     assert got == {k: fig3[k] for k in KEYS}
 
 
-def test_the_old_keying_does_not_reach_a_namespace_but_the_loader_reads_it(ros_domain,
-                                                                         tmp_path):
+def test_old_keying_misses_a_namespace_but_the_loader_reads_it(ros_domain, tmp_path):
     text = (REPO / 'config' / 'paper_fig3.yaml').read_text()
     old = tmp_path / 'old.yaml'
     old.write_text(text.replace('/**/sim_node:', 'sim_node:'))

@@ -126,7 +126,7 @@ class TopicSystem:
         return total
 
     def write(self):
-        """Return the JointState command to publish, or None when write() skips."""
+        """Return the JointState command to publish, or None when upstream skips it."""
         if self._diff() <= self.threshold:      # a NaN difference does not skip
             return None
         msg = JointState()
@@ -265,7 +265,7 @@ COMMAND_TIMEOUT = 0.5  # [s] sim_node's default
 
 
 def _trajectory(system, t):
-    """A joint_trajectory_controller-like ramp of the motor reference, then hold."""
+    """Ramp the motor reference (as joint_trajectory_controller would), then hold it."""
     system.set_command('motor', 'position', TARGET * min(1.0, t / RAMP))
 
 
