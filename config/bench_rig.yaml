@@ -26,7 +26,7 @@
 # clamped beam modes give the first three frequencies to 0.1 % and keep the highest mode
 # (233 Hz) below the 500 Hz Nyquist rate of the 1 kHz loop; one period costs 4.6 us
 # (bench/bench_model_step.py), as the 1 + 1 model.
-sim_node:
+/**/sim_node:
   ros__parameters:
     model_units: physical
     EI: 1.1483333333333337
