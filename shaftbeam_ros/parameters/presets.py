@@ -44,6 +44,7 @@ import re
 
 import yaml
 
+from .. import _share
 from ..physics.dc_motor import DCMotorParams, PARAMETER_KEYS as MOTOR_KEYS
 from ..physics.params import NondimParams, PhysicalParams, SHAFT_END_INERTIA
 from ..sim.core import (COMMAND_MODES, ENCODER_MODES, LIMIT_POLICIES, ModelCore, ROOT_LOAD_MODELS,
@@ -335,26 +336,15 @@ def config_dirs():
     """
     Return the directories searched for presets.
 
-    The installed share/shaftbeam_ros/config first, then the source tree's config/.
+    A source checkout's config/ first, then the installed share's (:mod:`shaftbeam_ros._share`).
 
     Returns
     -------
     list of pathlib.Path
-        Existing directories, installed first.
+        Existing directories, in search order.
 
     """
-    dirs = []
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        dirs.append(Path(get_package_share_directory(PACKAGE)) / 'config')
-    except Exception:       # not installed, or no AMENT_PREFIX_PATH: use the source tree
-        pass
-    dirs.append(Path(__file__).resolve().parents[2] / 'config')
-    out = []
-    for d in dirs:
-        if d.is_dir() and d not in out:
-            out.append(d)
-    return out
+    return _share.find_all('config')
 
 
 def list_presets():

@@ -29,6 +29,7 @@ import math
 from pathlib import Path
 
 from . import presets
+from .. import _share
 
 PACKAGE = presets.PACKAGE
 URDF_XACRO = 'urdf/shaftbeam_rig.urdf.xacro'
@@ -62,17 +63,7 @@ def share_file(relative):
         If neither exists.
 
     """
-    candidates = []
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        candidates.append(Path(get_package_share_directory(PACKAGE)) / relative)
-    except Exception:       # not installed, or no AMENT_PREFIX_PATH: use the source tree
-        pass
-    candidates.append(Path(__file__).resolve().parents[2] / relative)
-    for c in candidates:
-        if c.is_file():
-            return c
-    raise FileNotFoundError(f'{relative} not found in {", ".join(map(str, candidates))}')
+    return _share.find(relative)
 
 
 def _values(preset='', config_file=''):

@@ -45,6 +45,7 @@ import os
 import yaml
 
 from . import presets
+from .. import _share
 from ..physics.paper_model import ShaftBeamModel
 from ..physics.params import ServoParams
 
@@ -401,16 +402,11 @@ def load(path_or_text):
 
 
 def scenarios_dir():
-    """Return the folder of the shipped scenarios (source tree or installed share)."""
-    top = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    here = os.path.join(top, 'scenarios')
-    if os.path.isdir(here):
-        return here
+    """Return the folder of the shipped scenarios (:mod:`shaftbeam_ros._share` order)."""
     try:
-        from ament_index_python.packages import get_package_share_directory
-        return os.path.join(get_package_share_directory('shaftbeam_ros'), 'scenarios')
-    except Exception:        # noqa: B902 - not installed with ament: fall back to here
-        return here
+        return str(_share.find('scenarios', kind='dir'))
+    except FileNotFoundError:
+        return str(_share.share_dirs()[0] / 'scenarios') if _share.share_dirs() else 'scenarios'
 
 
 def shipped():
