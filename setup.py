@@ -32,6 +32,7 @@ setup(
         (os.path.join('share', package_name, 'scenarios'), glob('scenarios/*.yaml')),
         (os.path.join('share', package_name, 'launch'), glob('launch/*.py')),
         (os.path.join('share', package_name, 'sros2'), glob('docs/sros2/*.xml')),
+        (os.path.join('share', package_name, 'foxglove'), glob('foxglove/*.json')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -51,6 +52,7 @@ setup(
             'plot_bag = shaftbeam_ros.plot_bag:main',
             'fidelity_report = shaftbeam_ros.fidelity_report:main',
             'hardware_report = shaftbeam_ros.hardware_report:main',
+            'live_view = shaftbeam_ros.live_view:main',
         ],
     },
 )
