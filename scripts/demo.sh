@@ -6,6 +6,8 @@
 #   bash scripts/demo.sh              # 20 s of readings, then it stops everything and ends
 #   DURATION=0 bash scripts/demo.sh   # until Ctrl-C
 #   bash scripts/demo.sh -p preset:=bench_rig    # extra sim_node parameters
+#   LIVE_VIEW=1 bash scripts/demo.sh  # also live_view: the rig in Foxglove on ws://127.0.0.1:8765
+#                                     # (the URL is printed; LIVE_VIEW_PORT=0 picks a free port)
 #
 # DURATION [s] counts from the first joint_states reading (the nodes need a few seconds to
 # start); if none arrives within START_TIMEOUT s (default 60) the demo fails.  At the end the
@@ -23,12 +25,22 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
 export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-$((1 + $$ % 100))}
 duration=${DURATION:-20}
 start_timeout=${START_TIMEOUT:-60}
+live_view=${LIVE_VIEW:-0}
+live_port=${LIVE_VIEW_PORT:-8765}
 for v in "DURATION=$duration" "START_TIMEOUT=$start_timeout"; do
   if ! [[ ${v#*=} =~ ^[0-9]+([.][0-9]*)?$ ]]; then
     echo "demo: ${v%%=*} must be a number of seconds >= 0, got '${v#*=}'" >&2
     exit 2
   fi
 done
+if [[ $live_view != 0 && $live_view != 1 ]]; then
+  echo "demo: LIVE_VIEW must be 0 or 1, got '$live_view'" >&2
+  exit 2
+fi
+if ! [[ $live_port =~ ^[0-9]{1,5}$ ]] || ((10#$live_port > 65535)); then
+  echo "demo: LIVE_VIEW_PORT must be a TCP port in [0, 65535], got '$live_port'" >&2
+  exit 2
+fi
 if [[ ${SHAFTBEAM_SETUP:-1} != 0 ]]; then
   bash "$here/scripts/setup.sh"
 fi
@@ -117,6 +129,10 @@ start() {  # start NAME CMD...: in the background, SIGINT restored (bash ignores
 start sim_node "$lib/sim_node" --ros-args "$@"
 start step_commander "$lib/step_commander" --ros-args \
   -p step_value:=1.5707963267948966 -p step_time:=1.0
+if [[ $live_view == 1 ]]; then
+  # 127.0.0.1 only; it prints the ws:// URL to open in Foxglove (docs/live_view.md)
+  start live_view "$lib/live_view" --port "$((10#$live_port))"
+fi
 ( trap - INT QUIT; exec "$venv/bin/python" - "$duration" "$start_timeout" <<'PY'
 """Print the rig's readings twice a second (theta_m, theta_d, twist, tip, root shear)."""
 import signal

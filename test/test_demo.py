@@ -22,15 +22,18 @@ sends.  Setup is skipped (``SHAFTBEAM_SETUP=0``) and the suite's own venv is use
 test never installs anything; colcon builds into a temporary workspace.
 """
 
+import json
 import os
 from pathlib import Path
 import queue
 import re
 import shutil
 import signal
+import struct
 import subprocess
 import sys
 import threading
+import time
 import uuid
 
 import pytest
@@ -43,6 +46,7 @@ MARK = 'SHAFTBEAM_DEMO_TEST'
 # a reading: sim t, theta_m, theta_d, twist, tip [mm], shear, all numbers
 READING = re.compile(r'^\s*-?\d+\.\d+(\s+-?\d+\.\d+(e[-+]\d+)?){5}\s*$')
 SUMMARY = re.compile(r'^demo_monitor: (\d+) joint_states received')
+SERVING = re.compile(r'^live_view: serving / on ws://127\.0\.0\.1:(\d+) ')
 BOUND = 240.0        # [s] colcon build + node start + DURATION: a hang detector, not a timing
 
 
@@ -74,11 +78,11 @@ def _marked():
 class Demo:
     """``bash scripts/demo.sh`` in a session of its own; stdout lines arrive in a queue."""
 
-    def __init__(self, ws, duration, args=()):
+    def __init__(self, ws, duration, args=(), extra=None):
         self.marker = uuid.uuid4().hex
         env = child_env({'SHAFTBEAM_WS': str(ws), 'SHAFTBEAM_VENV': sys.prefix,
                          'SHAFTBEAM_SETUP': '0', 'DURATION': str(duration),
-                         MARK: self.marker})
+                         MARK: self.marker, **(extra or {})})
         # the programs must come from the colcon install, not from the source tree
         env['PYTHONPATH'] = os.pathsep.join(
             p for p in env['PYTHONPATH'].split(os.pathsep) if Path(p) != REPO)
@@ -113,6 +117,19 @@ class Demo:
                 pytest.fail(f'the demo ended before any reading\n{self.describe()}')
             if READING.match(line):
                 return
+
+    def wait_for_line(self, pattern, timeout=BOUND):
+        """Return the first match of ``pattern`` in stdout (fail if the demo ended first)."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            for line in list(self.out):
+                m = pattern.search(line)
+                if m:
+                    return m
+            if self.proc.poll() is not None and not any(t.is_alive() for t in self._readers):
+                break
+            time.sleep(0.1)
+        pytest.fail(f'no line matching {pattern.pattern}\n{self.describe()}')
 
     def finish(self, timeout=BOUND):
         """Wait for the script's exit; return its code (killing everything on a hang)."""
@@ -216,4 +233,48 @@ def test_bad_duration_is_refused(ws, ros_domain):
         demo.check_nothing_left()
     assert rc == 2, demo.describe()
     assert "demo: DURATION must be a number of seconds >= 0, got '-1'" in demo.err
+    assert not demo.out, demo.describe()
+
+
+def test_live_view_option_serves_the_rig_and_stops_with_the_demo(ws, ros_domain):
+    # LIVE_VIEW=1 adds live_view (here on a free port): a Foxglove client gets the rig's
+    # joint_states over the WebSocket; Ctrl-C stops it with the rest, nothing left
+    sync_client = pytest.importorskip('websockets.sync.client')
+    demo = Demo(ws, duration=0, extra={'LIVE_VIEW': '1', 'LIVE_VIEW_PORT': '0'})
+    try:
+        demo.wait_for_reading()
+        port = int(demo.wait_for_line(SERVING).group(1))
+        with sync_client.connect(f'ws://127.0.0.1:{port}', subprotocols=['foxglove.sdk.v1'],
+                                 open_timeout=20) as conn:
+            channels = {}
+            while '/joint_states' not in channels:
+                msg = json.loads(conn.recv(timeout=20))
+                channels.update({c['topic']: c['id'] for c in msg.get('channels', [])})
+            conn.send(json.dumps({'op': 'subscribe', 'subscriptions': [
+                {'id': 1, 'channelId': channels['/joint_states']}]}))
+            frame = conn.recv(timeout=20)
+            while isinstance(frame, str) or frame[0] != 1:
+                frame = conn.recv(timeout=20)
+        assert struct.unpack_from('<I', frame, 1)[0] == 1 and len(frame) > 13
+        os.killpg(demo.proc.pid, signal.SIGINT)
+        rc = demo.finish(timeout=60)
+    finally:
+        demo.check_nothing_left()
+    assert rc == 130, demo.describe()
+    assert any(line.startswith('live_view: forwarded joint_states=') for line in demo.out), \
+        demo.describe()
+
+
+@pytest.mark.parametrize('env, message', [
+    ({'LIVE_VIEW': 'yes'}, "demo: LIVE_VIEW must be 0 or 1, got 'yes'"),
+    ({'LIVE_VIEW': '1', 'LIVE_VIEW_PORT': '70000'},
+     "demo: LIVE_VIEW_PORT must be a TCP port in [0, 65535], got '70000'")])
+def test_bad_live_view_settings_are_refused(ws, ros_domain, env, message):
+    demo = Demo(ws, duration=1, extra=env)
+    try:
+        rc = demo.finish(timeout=60)
+    finally:
+        demo.check_nothing_left()
+    assert rc == 2, demo.describe()
+    assert message in demo.err
     assert not demo.out, demo.describe()
