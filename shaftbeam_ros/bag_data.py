@@ -19,7 +19,7 @@ Times are the message header stamps (simulation time) in seconds.  Topics are fo
 their last name component, so namespaced rigs (``/rig1/joint_states``) load the same way.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import json
 
 import numpy as np
@@ -54,6 +54,10 @@ class BagData:
         Messages per topic.
     scenario : dict
         The scenario and derived values stored with the bag ({} when absent).
+    marker_t : numpy.ndarray
+        beam_marker stamps [s].
+    marker_points : list of numpy.ndarray
+        Each beam_marker's points, (M, 3) [m] in its frame (rig_base).
 
     """
 
@@ -69,6 +73,50 @@ class BagData:
     receive_ns: dict = field(default_factory=dict)
     counts: dict = field(default_factory=dict)
     scenario: dict = field(default_factory=dict)
+    marker_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    marker_points: list = field(default_factory=list)
+
+    @property
+    def duration(self):
+        """Return the scenario's duration [s] stored with the bag, or None."""
+        v = (self.scenario.get('scenario') or {}).get('duration')
+        try:
+            v = float(v)
+        except (TypeError, ValueError):
+            return None
+        return v if np.isfinite(v) and v > 0 else None
+
+    def trimmed(self, t_end=None):
+        """
+        Return the record up to ``t_end`` s after the first joint_states stamp.
+
+        Parameters
+        ----------
+        t_end : float, optional
+            End [s] relative to the first joint_states stamp; default :attr:`duration`
+            (the scenario's run: what follows is the open-loop tail recorded while the
+            experiment stopped the controller and then the sim).
+
+        Returns
+        -------
+        BagData
+            A copy with every series (states, wrench, commands, markers) cut at
+            ``t0 + t_end`` (inclusive, 1 ns tolerance); ``self`` when there is no end or no
+            joint_states.
+
+        """
+        t_end = self.duration if t_end is None else t_end
+        if t_end is None or not self.t.size:
+            return self
+        lim = self.t[0] + t_end + 1e-9
+        js, w, c, m = (self.t <= lim, self.wrench_t <= lim, self.command_t <= lim,
+                       self.marker_t <= lim)
+        return replace(self, t=self.t[js], position=self.position[js],
+                       velocity=self.velocity[js], effort=self.effort[js],
+                       wrench_t=self.wrench_t[w], shear=self.shear[w], moment=self.moment[w],
+                       command_t=self.command_t[c], command=self.command[c],
+                       marker_t=self.marker_t[m],
+                       marker_points=[p for p, k in zip(self.marker_points, m) if k])
 
     @property
     def command_mode(self):
@@ -128,6 +176,7 @@ def load(path):
     js_t, pos, vel, eff = [], [], [], []
     w_t, fy, mz = [], [], []
     c_t, c_v = [], []
+    m_t, m_p = [], []
     rec, counts = {}, {}
     scen = {}
     for topic, msgtype, ts, msg in read_messages(path):
@@ -150,6 +199,10 @@ def load(path):
                 c_t.append(_stamp(msg))
                 c_v.append([msg.position[i] if len(msg.position) > i else np.nan,
                             msg.effort[i] if len(msg.effort) > i else np.nan])
+        elif msgtype == 'visualization_msgs/msg/Marker' and _suffix(topic, 'beam_marker'):
+            m_t.append(_stamp(msg))
+            m_p.append(np.array([[q.x, q.y, q.z] for q in msg.points], dtype=float)
+                       .reshape(-1, 3))
         elif msgtype == 'std_msgs/msg/String' and _suffix(topic, 'scenario'):
             scen = json.loads(msg.data)
     if not scen:
@@ -164,7 +217,8 @@ def load(path):
     cmd = arr(c_v, 2)
     data = BagData(arr(js_t), arr(pos, 4), arr(vel, 4), arr(eff, 4), arr(w_t), arr(fy),
                    arr(mz), arr(c_t), cmd[:, 0],
-                   {k: np.asarray(v, dtype=np.int64) for k, v in rec.items()}, counts, scen)
+                   {k: np.asarray(v, dtype=np.int64) for k, v in rec.items()}, counts, scen,
+                   arr(m_t), m_p)
     if data.command_mode == 'torque':
         data.command = cmd[:, 1]
     return data
