@@ -78,8 +78,14 @@ class BagData:
 
     @property
     def duration(self):
-        """Return the scenario's duration [s] stored with the bag, or None."""
-        v = (self.scenario.get('scenario') or {}).get('duration')
+        """
+        Return the scenario's duration [s] stored with the bag, or None.
+
+        A top-level ``duration`` of the stored JSON (the run's own, if the writer stores
+        it) wins over the scenario file's ``duration``.  Note: ``experiment --duration``
+        records the scenario file as it was, so its bags state the file's duration.
+        """
+        v = self.scenario.get('duration', (self.scenario.get('scenario') or {}).get('duration'))
         try:
             v = float(v)
         except (TypeError, ValueError):

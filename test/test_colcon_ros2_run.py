@@ -108,6 +108,8 @@ def test_every_console_script_resolves_like_ros2_run(install, monkeypatch):
     share = install / PKG / 'share' / PKG
     assert (share / 'package.xml').is_file()
     assert (share / 'config' / 'paper_fig6.yaml').is_file()
+    assert (share / 'foxglove' / 'shaftbeam_layout.json').read_text() == \
+        (REPO / 'foxglove' / 'shaftbeam_layout.json').read_text()
     if missing:
         pytest.xfail(f'modules not written yet (their scripts are installed): {missing}')
 
