@@ -315,7 +315,7 @@ def test_a_foxglove_client_sees_what_the_rig_published(ros_domain):
     k0, k1 = diag_values(d0), diag_values(d1)
     lost = int(k1['lost_steps']) - int(k0['lost_steps'])
     assert int(k1['steps']) > int(k0['steps'])
-    print(f"live_view: {n_js} joint_states in 2 s to the client, {pairs} scenes paired; sim "
+    print(f'live_view: {n_js} joint_states in 2 s to the client, {pairs} scenes paired; sim '
           f"steps {k0['steps']} -> {k1['steps']}, lost {lost}, loop p99 "
           f"{k1['loop_period_p99_us']} us")
     assert lost == 0, (k0, k1)
