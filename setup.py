@@ -36,6 +36,7 @@ setup(
         (os.path.join('share', package_name, 'urdf'), glob('urdf/*.xacro')),
         (os.path.join('share', package_name, 'rviz'), glob('rviz/*.rviz')),
         (os.path.join('share', package_name, 'sros2'), glob('docs/sros2/*.xml')),
+        (os.path.join('share', package_name, 'foxglove'), glob('foxglove/*.json')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -55,6 +56,7 @@ setup(
             'plot_bag = shaftbeam_ros.tools.plot_bag:main',
             'fidelity_report = shaftbeam_ros.tools.fidelity_report:main',
             'hardware_report = shaftbeam_ros.tools.hardware_report:main',
+            'live_view = shaftbeam_ros.ros.live_view:main',
         ],
     },
 )

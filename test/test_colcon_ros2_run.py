@@ -117,6 +117,8 @@ def test_every_console_script_resolves_like_ros2_run(install, monkeypatch):
         assert (share / rel).read_bytes() == (REPO / rel).read_bytes(), rel
     from ament_index_python.packages import get_package_share_directory
     assert Path(get_package_share_directory(PKG)) == share
+    assert (share / 'foxglove' / 'shaftbeam_layout.json').read_text() == \
+        (REPO / 'foxglove' / 'shaftbeam_layout.json').read_text()
     if missing:
         pytest.xfail(f'modules not written yet (their scripts are installed): {missing}')
 
