@@ -31,7 +31,10 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- rosbags, mcap and mcap-ros2-support (experiment recording/reading) have no rosdep key
        in rosdistro: install them with pip (README, "apt Jazzy"); only experiment/plot_bag
-       need them, the simulator and controllers do not. -->
+       need them, the simulator and controllers do not.
+       dask[distributed] and threadpoolctl (the sweep command) have no rosdep key either
+       (no python3-dask, python3-distributed or python3-threadpoolctl in rosdep/python.yaml):
+       pip, requirements-extras.lock. -->
 
   <test_depend>ament_copyright</test_depend>
   <test_depend>ament_flake8</test_depend>
