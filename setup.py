@@ -51,6 +51,7 @@ setup(
             'plot_bag = shaftbeam_ros.plot_bag:main',
             'fidelity_report = shaftbeam_ros.fidelity_report:main',
             'hardware_report = shaftbeam_ros.hardware_report:main',
+            'sweep = shaftbeam_ros.sweep_cli:main',
         ],
     },
 )

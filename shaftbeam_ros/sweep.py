@@ -24,12 +24,16 @@ product (m rows S F^j) x (nb block-start states) per case.  The rows and block s
 O(sqrt(n)) matrix products by doubling, the outputs one batched matmul, so a case of 60,000
 samples costs about as much as reading its samples.  The model matrices are assembled for
 all cases at once; the beam mode and shaft root are computed once per distinct K and mu_s.
+The cases are cut into independent jobs (:func:`peak_jobs`) that run here, in forked
+processes, or as tasks on a dask.distributed cluster (:func:`run_jobs`; the ``sweep``
+command is :mod:`shaftbeam_ros.sweep_cli`).  BLAS runs on one thread (threadpoolctl).
 No rclpy here.
 """
 
 import functools
 import math
 import os
+import time
 
 import numpy as np
 from scipy.linalg import expm
@@ -339,8 +343,46 @@ def _peak_chunk(args):
     return out
 
 
+def peak_jobs(K, mu_b, mu_s, tau_end=600.0, dtau=0.01, theta_max=math.pi / 2,
+              outputs=('psi', 'q_b'), chunk=64, **model):
+    """
+    Split a peak sweep into independent jobs of at most ``chunk`` cases.
+
+    Each job is a plain tuple of arrays (picklable, a few hundred bytes per case) for
+    :func:`peak_task`; the peaks of a case do not depend on the chunk it is in (every
+    product is per case), so any chunking and any worker give the same bits on one machine.
+
+    Parameters
+    ----------
+    K, mu_b, mu_s, tau_end, dtau, theta_max, outputs, **model
+        As for :func:`peak_sweep`.
+    chunk : int
+        Cases per job (>= 1).
+
+    Returns
+    -------
+    list of tuple
+        The jobs, in case order; job[0].shape[0] is its number of cases.
+
+    """
+    with single_threaded_blas():
+        a, b, phi_s = build_systems(K, mu_b, mu_s, **model)
+    n_samples = _check_horizon(tau_end, dtau)
+    select = _select(outputs, 7, phi_s)
+    chunk = max(1, int(chunk))
+    return [(a[i:i + chunk], b[i:i + chunk], dtau, n_samples, theta_max,
+             select if select.ndim == 2 else select[i:i + chunk])
+            for i in range(0, a.shape[0], chunk)]
+
+
+def peak_task(job):
+    """Run one job of :func:`peak_jobs` on a single-threaded BLAS (any process)."""
+    with single_threaded_blas():
+        return _peak_chunk(job)
+
+
 def peak_sweep(K, mu_b, mu_s, tau_end=600.0, dtau=0.01, theta_max=math.pi / 2,
-               outputs=('psi', 'q_b'), chunk=64, workers=1, **model):
+               outputs=('psi', 'q_b'), chunk=64, workers=1, client=None, **model):
     """
     Peak |output| over the horizon of the servo step, for many cases.
 
@@ -359,7 +401,9 @@ def peak_sweep(K, mu_b, mu_s, tau_end=600.0, dtau=0.01, theta_max=math.pi / 2,
     chunk : int
         Cases per batch (memory ~ chunk * n_samples * len(outputs) * 8 bytes).
     workers : int
-        Processes (1: in this process).
+        Forked local processes (1: in this process); ignored with ``client``.
+    client : distributed.Client, optional
+        Run the chunks on this dask cluster instead (see :func:`run_jobs`).
     **model
         r_ratio, zeta_s, zeta_b, servo for :func:`build_systems`.
 
@@ -369,93 +413,135 @@ def peak_sweep(K, mu_b, mu_s, tau_end=600.0, dtau=0.01, theta_max=math.pi / 2,
         (N, len(outputs)) peaks, in the order of ``outputs``.
 
     """
-    with single_threaded_blas():
-        a, b, phi_s = build_systems(K, mu_b, mu_s, **model)
-    n_samples = _check_horizon(tau_end, dtau)
-    select = _select(outputs, 7, phi_s)
-    chunk = max(1, int(chunk))
-    jobs = [(a[i:i + chunk], b[i:i + chunk], dtau, n_samples, theta_max,
-             select if select.ndim == 2 else select[i:i + chunk])
-            for i in range(0, a.shape[0], chunk)]
+    jobs = peak_jobs(K, mu_b, mu_s, tau_end, dtau, theta_max, outputs, chunk, **model)
+    if client is not None:
+        return run_jobs(jobs, client)
     workers = max(1, min(int(workers), len(jobs), os.cpu_count() or 1))
     if workers == 1:
-        with single_threaded_blas():
-            parts = [_peak_chunk(j) for j in jobs]
-    else:
-        with _pool(workers) as pool:
-            parts = pool.map(_peak_chunk, jobs)
+        return run_jobs(jobs)
+    with _pool(workers) as pool:
+        parts = pool.map(_peak_chunk, jobs)
     return np.concatenate(parts, axis=0)
+
+
+def run_jobs(jobs, client=None, on_done=None, stall_timeout=60.0, poll=0.05):
+    """
+    Run peak jobs in this process or on a dask.distributed cluster; peaks in job order.
+
+    Parameters
+    ----------
+    jobs : list of tuple
+        From :func:`peak_jobs` (jobs of several calls may be mixed if their outputs match).
+    client : distributed.Client, optional
+        Submit one task per job (``as_completed``); None: run them here one by one.
+    on_done : callable, optional
+        Called with the number of cases of each finished job (progress).
+    stall_timeout : float
+        With a client: fail when the cluster has had no worker for this long [s] (a
+        scheduler whose workers are gone would otherwise wait forever).
+    poll : float
+        With a client: how often finished tasks are collected [s].
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, len(outputs)) peaks of all jobs' cases, in job order.
+
+    Raises
+    ------
+    RuntimeError
+        No worker for ``stall_timeout`` seconds.
+    Exception
+        A job's own error (re-raised from the worker).
+
+    """
+    parts = [None] * len(jobs)
+    if client is None:
+        with single_threaded_blas():
+            for i, job in enumerate(jobs):
+                parts[i] = _peak_chunk(job)
+                if on_done is not None:
+                    on_done(job[0].shape[0])
+    else:
+        parts = _run_on_cluster(jobs, client, on_done, stall_timeout, poll)
+    if not parts:
+        return np.zeros((0, 0))
+    return np.concatenate(parts, axis=0)
+
+
+def _run_on_cluster(jobs, client, on_done, stall_timeout, poll):
+    """Submit the jobs, collect them as they complete; cancel what is left on any error."""
+    from distributed import as_completed
+    futures = client.map(peak_task, jobs, pure=False)
+    index = {f.key: i for i, f in enumerate(futures)}
+    parts = [None] * len(jobs)
+    left = len(jobs)
+    try:
+        done = as_completed(futures)
+        no_worker_since = None
+        next_check = time.monotonic() + 1.0
+        while left:
+            batch = done.next_batch(block=False)
+            for fut in batch:
+                i = index[fut.key]
+                parts[i] = fut.result()
+                left -= 1
+                if on_done is not None:
+                    on_done(jobs[i][0].shape[0])
+            if batch:
+                no_worker_since = None
+                continue
+            now = time.monotonic()
+            if now >= next_check:
+                next_check = now + 1.0
+                if client.nthreads():
+                    no_worker_since = None
+                elif no_worker_since is None:
+                    no_worker_since = now
+                elif now - no_worker_since > stall_timeout:
+                    raise RuntimeError(
+                        f'the cluster has had no worker for {stall_timeout:g} s with {left} '
+                        f'of {len(jobs)} tasks left')
+            time.sleep(poll)
+    finally:
+        if left:
+            client.cancel([f for f in futures if not f.done()])
+    return parts
 
 
 def _pool(workers):
     """Start a forked process pool whose workers run a single-threaded BLAS."""
     import multiprocessing
-    return multiprocessing.get_context('fork').Pool(workers, initializer=set_blas_threads,
-                                                    initargs=(1,))
+    return multiprocessing.get_context('fork').Pool(workers, initializer=_one_blas_thread)
+
+
+def _one_blas_thread():
+    """Pool initializer: one BLAS thread for the rest of this (forked) process."""
+    _blas().limit(limits=1, user_api='blas')
 
 
 @functools.lru_cache(maxsize=1)
-def _openblas_calls():
-    """(set, get) thread-count functions of every OpenBLAS loaded (numpy's and scipy's)."""
-    import ctypes
-    try:
-        with open('/proc/self/maps') as f:
-            libs = sorted({line.split()[-1] for line in f
-                           if 'openblas' in line.lower() and '.so' in line.split()[-1]})
-    except OSError:
-        return ()
-    found = []
-    for path in libs:
-        try:
-            lib = ctypes.CDLL(path)
-        except OSError:
-            continue
-        for prefix, suffix in (('scipy_openblas', '64_'), ('scipy_openblas', ''),
-                               ('openblas', '64_'), ('openblas', '')):
-            set_ = getattr(lib, f'{prefix}_set_num_threads{suffix}', None)
-            get_ = getattr(lib, f'{prefix}_get_num_threads{suffix}', None)
-            if set_ is not None and get_ is not None:
-                found.append((set_, get_))
-                break
-    return tuple(found)
+def _blas():
+    """Return the threadpoolctl controller of this process's BLAS libraries (cached)."""
+    from threadpoolctl import ThreadpoolController
+    return ThreadpoolController()
 
 
-def set_blas_threads(n):
+def single_threaded_blas():
     """
-    Set the thread count of every OpenBLAS in this process (best effort, like threadpoolctl).
+    Context manager: every BLAS of this process on one thread inside, restored after.
 
     The sweep's products are small (7-wide): BLAS threads only add synchronisation, and on a
-    loaded machine their spin-waits made a sweep 10-20x slower (measured on 2 cores).
-
-    Parameters
-    ----------
-    n : int or tuple of int
-        Threads (>= 1) for all, or one count per library as returned by an earlier call.
+    loaded machine their spin-waits made a sweep 10-20x slower (measured on 2 cores).  Uses
+    threadpoolctl (the controller is built once per process: entering costs ~15 us).
 
     Returns
     -------
-    tuple of int
-        The previous counts (empty if no OpenBLAS was found).
+    threadpoolctl limiter
+        Use as ``with single_threaded_blas(): ...``.
 
     """
-    calls = _openblas_calls()
-    counts = n if isinstance(n, tuple) else (int(n),) * len(calls)
-    old = tuple(int(get_()) for _, get_ in calls)
-    for (set_, _), c in zip(calls, counts):
-        set_(int(c))
-    return old
-
-
-class single_threaded_blas:  # noqa: N801  (used like a function: with single_threaded_blas())
-    """Context manager: OpenBLAS on one thread inside, the previous count restored after."""
-
-    def __enter__(self):
-        self._old = set_blas_threads(1)
-        return self
-
-    def __exit__(self, *exc):
-        set_blas_threads(self._old)
-        return False
+    return _blas().limit(limits=1, user_api='blas')
 
 
 def paper_grid(n_k=25, n_mu_b=16, n_mu_s=25, k_range=(0.01, 100.0), mu_b_range=(0.05, 0.8),

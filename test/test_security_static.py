@@ -50,8 +50,6 @@ SAFE_LOADERS = {'SafeLoader', 'CSafeLoader'}
 DYNAMIC_OK = {
     ('experiment', '_msg_class'): 'type names from the graph are checked against the Jazzy '
                                   'type store (standard message packages) before import',
-    ('sweep', '_openblas_calls'): 'reloads only OpenBLAS libraries already mapped into this '
-                                  'process (/proc/self/maps)',
 }
 #: command entry points that may touch DDS
 COMMANDS = {('sim_node', 'main'), ('experiment', 'main'), ('step_commander', 'run')}
