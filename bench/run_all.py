@@ -36,6 +36,7 @@ import bench_offline
 import bench_realtime
 import bench_sweep
 from common import dump_json, fmt, machine_info, md_table, REPO
+from shaftbeam_ros.progress import Progress
 
 ALL = ('offline', 'sweep', 'realtime', 'latency', 'lockstep', 'profile')
 MAP_PNG = os.path.join(REPO, 'docs', 'figures', 'performance', 'sweep_map.png')
@@ -76,18 +77,20 @@ def run(quick=False, out=None, only=ALL):
         'profile': lambda: {**bench_realtime.profile_sim(1000, 10.0, logdir),
                             'publish_costs': bench_realtime.publish_costs(logdir=logdir)},
     }
-    for name in only:
-        if quick and name == 'profile':
-            continue
-        t0 = time.monotonic()
-        print(f'[run_all] {name} ...', file=sys.stderr, flush=True)
-        try:
-            r = jobs[name]()
-        except Exception:  # noqa: BLE001 - record the failure, go on with the others
-            r = {'error': traceback.format_exc()}
-        r['wall_s'] = time.monotonic() - t0
-        res['benchmarks'][name] = r
-        print(f'[run_all] {name} done in {r["wall_s"]:.1f} s', file=sys.stderr, flush=True)
+    todo = [name for name in only if not (quick and name == 'profile')]
+    # the [run_all] lines always (logs); the progress line only on a terminal
+    with Progress(len(todo), 'run_all', unit='benchmarks') as bar:
+        for name in todo:
+            t0 = time.monotonic()
+            bar.note(f'[run_all] {name} ...')
+            try:
+                r = jobs[name]()
+            except Exception:  # noqa: BLE001 - record the failure, go on with the others
+                r = {'error': traceback.format_exc()}
+            r['wall_s'] = time.monotonic() - t0
+            res['benchmarks'][name] = r
+            bar.note(f'[run_all] {name} done in {r["wall_s"]:.1f} s')
+            bar.advance()
     res['machine_after'] = machine_info()
     res['finished'] = time.strftime('%Y-%m-%d %H:%M:%S %z')
     dump_json(res, os.path.join(out, 'results.json'))

@@ -40,6 +40,7 @@ from . import exact_frequency, fem
 from .model import ShaftBeamModel
 from .multimode import MultiModeModel
 from .params import NondimParams
+from .progress import Progress
 
 #: The test grid (K, mu_b, mu_s, r / l_b).
 GRID = tuple(itertools.product((0.1, 1.0, 5.0), (0.1, 0.3), (0.1, 0.3), (0.0, 0.2, 1.0)))
@@ -89,7 +90,7 @@ def _params(k, mu_b, mu_s, r_ratio):
     return NondimParams(K=k, mu_b=mu_b, mu_s=mu_s, r_ratio=r_ratio)
 
 
-def grid_rows(n_modes=8, with_fem=True):
+def grid_rows(n_modes=8, with_fem=True, on_step=None):
     """
     Compare the paper's model with the references on :data:`GRID`.
 
@@ -99,6 +100,8 @@ def grid_rows(n_modes=8, with_fem=True):
         N_s = N_b of the converged model.
     with_fem : bool
         Also solve the FE model.
+    on_step : callable, optional
+        Called with no argument after each grid point (progress).
 
     Returns
     -------
@@ -125,10 +128,16 @@ def grid_rows(n_modes=8, with_fem=True):
             fe = fem.natural_frequencies(p, 3)
             row['fem_max_diff'] = float(np.max(np.abs(fe / ex - 1.0)))
         rows.append(row)
+        _step(on_step)
     return rows
 
 
-def convergence_rows(n_max=8):
+def _step(on_step):
+    if on_step is not None:
+        on_step()
+
+
+def convergence_rows(n_max=8, on_step=None):
     """
     Largest error of the converged N + N model on :data:`GRID` against the exact roots.
 
@@ -136,6 +145,8 @@ def convergence_rows(n_max=8):
     ----------
     n_max : int
         Largest N_s = N_b.
+    on_step : callable, optional
+        Called with no argument after each model size N (progress).
 
     Returns
     -------
@@ -155,6 +166,7 @@ def convergence_rows(n_max=8):
         rows.append({'model': f'converged {n} + {n}', 'N': n,
                      **{f'max_err_w{j + 1}': float(np.max(err[:, j])) if n > 1 or j < 2
                         else float('nan') for j in range(3)}})
+        _step(on_step)
     err = np.array([np.abs(ShaftBeamModel(_params(*c)).natural_frequencies() / exact[i][:2]
                            - 1.0) for i, c in enumerate(GRID)])
     rows.append({'model': 'paper 1 + 1 (eq. 32)', 'N': 1, 'max_err_w1': float(err[:, 0].max()),
@@ -163,7 +175,7 @@ def convergence_rows(n_max=8):
 
 
 def error_maps(k_values, mu_b_values, mu_s_values=MAP_MU_S, r_ratio=MAP_R_RATIO,
-               n_modes=8):
+               n_modes=8, on_step=None):
     """
     Relative error of the paper's frequencies over a (mu_s, mu_b, K) grid.
 
@@ -175,6 +187,8 @@ def error_maps(k_values, mu_b_values, mu_s_values=MAP_MU_S, r_ratio=MAP_R_RATIO,
         r / l_b [-].
     n_modes : int
         N_s = N_b of the converged model (for the beam-dominated frequency).
+    on_step : callable, optional
+        Called with no argument after each grid point (progress).
 
     Returns
     -------
@@ -189,6 +203,7 @@ def error_maps(k_values, mu_b_values, mu_s_values=MAP_MU_S, r_ratio=MAP_R_RATIO,
     for (a, ms), (b, mb), (c, k) in itertools.product(
             enumerate(mu_s_values), enumerate(mu_b_values), enumerate(k_values)):
         p = _params(k, mb, ms, r_ratio)
+        _step(on_step)
         if p.disk_ratio < 0.0:
             continue
         ex = exact_frequency.natural_frequencies(p, 2)
@@ -316,20 +331,24 @@ def main(argv=None):
                     help='output directory')
     ap.add_argument('--map-points', type=int, nargs=2, default=(33, 21),
                     metavar=('N_K', 'N_MU_B'), help='map resolution (K, mu_b)')
+    ap.add_argument('--quiet', '-q', action='store_true',
+                    help='no progress line on stderr (shown only on a terminal)')
     args = ap.parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
     out = args.out
-
-    rows = grid_rows()
-    write_csv(os.path.join(out, 'fidelity_grid.csv'), rows)
-    write_markdown(os.path.join(out, 'fidelity_grid.md'), rows, GRID_COLUMNS)
-    conv = convergence_rows()
-    write_csv(os.path.join(out, 'fidelity_convergence.csv'), conv)
-    write_markdown(os.path.join(out, 'fidelity_convergence.md'), conv, CONV_COLUMNS)
-
     k_values = np.logspace(-2, 2, args.map_points[0])
     mu_b_values = np.logspace(-2, np.log10(0.5), args.map_points[1])
-    maps = error_maps(k_values, mu_b_values)
+    n_conv = 8
+    steps = len(GRID) + n_conv + len(MAP_MU_S) * len(mu_b_values) * len(k_values)
+
+    with Progress(steps, 'fidelity_report', unit='steps', quiet=args.quiet) as bar:
+        rows = grid_rows(on_step=bar.advance)
+        write_csv(os.path.join(out, 'fidelity_grid.csv'), rows)
+        write_markdown(os.path.join(out, 'fidelity_grid.md'), rows, GRID_COLUMNS)
+        conv = convergence_rows(n_conv, on_step=bar.advance)
+        write_csv(os.path.join(out, 'fidelity_convergence.csv'), conv)
+        write_markdown(os.path.join(out, 'fidelity_convergence.md'), conv, CONV_COLUMNS)
+        maps = error_maps(k_values, mu_b_values, on_step=bar.advance)
     flat = []
     for (a, ms), (b, mb), (c, k) in itertools.product(
             enumerate(MAP_MU_S), enumerate(mu_b_values), enumerate(k_values)):

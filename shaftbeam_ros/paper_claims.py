@@ -39,6 +39,8 @@ FREE_FIGURES = {12: ('q_b', 'q_s'), 13: ('q_s', 'q_b')}
 """Figure number -> (coordinate given 0.1 at tau = 0, coordinate plotted) (Figs. 12-13)."""
 FREE_K = tuple(k for k, init in PAPER_FREE_CASES if init == 'q_b')
 FREE_INITIAL = 0.1
+N_CASES = len(STEP_FIGURES) + len(FREE_FIGURES) * len(FREE_K)
+"""Cases :func:`run_all` simulates per forcing."""
 SETTLING_FRACTION = 0.05
 TREND_TOLERANCE = 0.05
 RATIO_TOLERANCE = 0.15
@@ -154,7 +156,7 @@ def run_case(K, mu_b, mu_s, forcing='consistent', settings=Settings(), free=None
     return out
 
 
-def run_all(forcing, settings=Settings()):
+def run_all(forcing, settings=Settings(), on_case=None):
     """
     Simulate every case of Figs. 2-13 for one forcing.
 
@@ -164,6 +166,8 @@ def run_all(forcing, settings=Settings()):
         Forcing of eq. (32).
     settings : Settings
         Paper values.
+    on_case : callable, optional
+        Called with no argument after each of the :data:`N_CASES` cases (progress).
 
     Returns
     -------
@@ -172,9 +176,13 @@ def run_all(forcing, settings=Settings()):
         'free': {fig: {K: series}} for Figs. 12-13.
 
     """
-    step = {fig: run_case(*case, forcing=forcing, settings=settings)
-            for fig, case in STEP_FIGURES.items()}
-    free = {fig: {k: run_case(k, 0.1, 0.1, forcing, settings, (init, FREE_INITIAL))
+    def case(*args):
+        series = run_case(*args)
+        if on_case is not None:
+            on_case()
+        return series
+    step = {fig: case(*c, forcing, settings) for fig, c in STEP_FIGURES.items()}
+    free = {fig: {k: case(k, 0.1, 0.1, forcing, settings, (init, FREE_INITIAL))
                   for k in FREE_K} for fig, (init, _) in FREE_FIGURES.items()}
     return {'step': step, 'free': free}
 

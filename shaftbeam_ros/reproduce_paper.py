@@ -32,6 +32,7 @@ import sys
 
 from . import modal, paper_claims
 from .paper_claims import COLUMNS, FORCINGS, Settings
+from .progress import Progress
 
 TABLE1_MU_S = (0.1, 0.2, 0.3, 0.4, 0.5)
 TABLE2_K = (0.0, 0.1, 1.0, 5.0, 25.0, 100.0, 1000.0, math.inf)
@@ -144,7 +145,9 @@ def _simulate(a):
 def _figures(a):
     from . import paper_plots      # matplotlib only when figures are wanted
     s = Settings(tau_end=a.tau_end, dtau=a.dtau)
-    runs = {fc: paper_claims.run_all(fc, s) for fc in FORCINGS}
+    with Progress(len(FORCINGS) * paper_claims.N_CASES, 'reproduce_paper figures',
+                  unit='cases', quiet=a.quiet) as bar:
+        runs = {fc: paper_claims.run_all(fc, s, on_case=bar.advance) for fc in FORCINGS}
     files = paper_plots.write_figures(runs, a.out, s)
     result = paper_claims.evaluate(runs, s)
     with open(os.path.join(a.out, 'claims.json'), 'w', encoding='utf-8') as f:
@@ -199,6 +202,8 @@ def build_parser():
     f.add_argument('--tau-end', type=float, default=d.tau_end,
                    help='horizon [-] (shorter only for quick looks: the claims need 600)')
     f.add_argument('--dtau', type=float, default=d.dtau, help='sample step [-]')
+    f.add_argument('--quiet', '-q', action='store_true',
+                   help='no progress line on stderr (shown only on a terminal)')
     return p
 
 
