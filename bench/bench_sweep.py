@@ -20,18 +20,28 @@ Peak |psi| (shaft twist at the disk [rad]) and peak |q_b| (beam tip deflection o
 0.01..100, mu_b 0.05..0.8, mu_s 0.02..0.5), with :func:`shaftbeam_ros.sweep.peak_sweep`.
 Measured in the same run: the per-case baseline (paper_step_response in a loop), 1 and 2
 worker processes, the cost of each stage, scaling with the number of cases and with the
-horizon, and whether dtau = 0.01 resolves the peaks (against dtau = 0.001).
+horizon, and whether dtau = 0.01 resolves the peaks (against dtau = 0.001).  And
+``dask``: the same jobs serially, on a dask LocalCluster (127.0.0.1) of 1 and of 2 worker
+processes (1 thread each), against the old forked multiprocessing pool (2 processes), with
+a scan of the chunk size and the ``sweep`` command end to end (cluster start included).
 
-Run: ``python bench/bench_sweep.py [--quick] [--plot PATH]`` (prints JSON).
+Run: ``python bench/bench_sweep.py [--quick] [--plot PATH]`` (prints JSON), or
+``python bench/bench_sweep.py --dask-only [--out bench/results/sweep_dask.json]``.
 """
 
 import argparse
+import json
+import logging
 import math
+import os
+import subprocess
+import sys
+import tempfile
 import time
 
-from common import emit  # noqa: I100  (bench-local module, sets sys.path)
+from common import dump_json, emit, machine_info, REPO  # noqa: I100  (bench-local, sys.path)
 import numpy as np
-from shaftbeam_ros import sweep
+from shaftbeam_ros import sweep, sweep_cli
 from shaftbeam_ros.integrate import paper_step_response
 from shaftbeam_ros.params import PAPER_CASES, paper_params, ServoParams
 
@@ -137,6 +147,105 @@ def plot_maps(axes_kbs, peaks, path, slices=(0.1, 0.3)):
     return path
 
 
+def _cluster(n):
+    from distributed import Client, LocalCluster
+    logging.getLogger('distributed').setLevel(logging.WARNING)
+    t0 = time.perf_counter()
+    c = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host='127.0.0.1',
+                     dashboard_address='127.0.0.1:0', silence_logs=logging.ERROR)
+    client = Client(c, set_as_default=False)
+    client.wait_for_workers(n)
+    return c, client, time.perf_counter() - t0
+
+
+def dask_compare(K, mu_b, mu_s, tau_end, dtau, repeat=3, chunks=(16, 64, 256, 1024)):
+    """
+    Time the same jobs serially, on dask LocalClusters of 1 and 2 workers, forked pool.
+
+    Returns
+    -------
+    dict
+        Median seconds and cases per second of each way (compute only: the clusters are
+        started once, their start time is reported apart), the chunk scan on 2 workers, and
+        whether every way gave the serial bits.
+
+    """
+    n = K.size
+    n_samples = int(round(tau_end / dtau)) + 1
+
+    def jobs(workers):
+        return sweep.peak_jobs(K, mu_b, mu_s, tau_end, dtau,
+                               chunk=sweep_cli.auto_chunk(n, n_samples, 2, workers))
+    sweep.run_jobs(jobs(1)[:1])               # warm the per-K / per-mu_s caches first
+    clusters = {w: _cluster(w) for w in (1, 2)}
+    try:
+        ways = {
+            'serial': lambda: sweep.run_jobs(jobs(1)),
+            'multiprocessing_2': lambda: sweep.peak_sweep(K, mu_b, mu_s, tau_end, dtau,
+                                                          workers=2),
+            'dask_1': lambda: sweep.run_jobs(jobs(1), clusters[1][1]),
+            'dask_2': lambda: sweep.run_jobs(jobs(2), clusters[2][1])}
+        times = {k: [] for k in ways}
+        results = {}
+        for _ in range(repeat):              # interleaved: load drift hits every way alike
+            for k, fn in ways.items():
+                dt, _, results[k] = _time(fn, 1)
+                times[k].append(dt)
+        scan = []
+        for c in chunks + (sweep_cli.auto_chunk(n, n_samples, 2, 2),):
+            js = sweep.peak_jobs(K, mu_b, mu_s, tau_end, dtau, chunk=c)
+            dt, _, _ = _time(lambda: sweep.run_jobs(js, clusters[2][1]), repeat)
+            scan.append({'chunk': int(c), 'tasks': len(js), 'time_s': dt, 'cases_per_s': n / dt,
+                         'ms_per_task': dt / len(js) * 2e3})      # 2 workers busy
+    finally:
+        for c, client, _ in clusters.values():
+            client.close()
+            c.close()
+    out = {'cases': n, 'tau_end': tau_end, 'dtau': dtau, 'repeat': repeat,
+           'cluster_start_s': {str(w): clusters[w][2] for w in clusters},
+           'chunk_auto': {str(w): sweep_cli.auto_chunk(n, n_samples, 2, w) for w in (1, 2)},
+           'chunk_scan_2_workers': scan,
+           'bit_identical_to_serial': {k: bool(np.array_equal(v, results['serial']))
+                                       for k, v in results.items()}}
+    for k, ts in times.items():
+        med = float(np.median(ts))
+        out[k] = {'median_s': med, 'min_s': float(min(ts)), 'all_s': ts,
+                  'cases_per_s': n / med, 'cases_per_s_best': n / min(ts)}
+    return out
+
+
+def cli_end_to_end(tau_end, workers=2, quick=False):
+    """Run ``sweep --grid paper --workers N`` as a user would; wall time and its timing."""
+    with tempfile.TemporaryDirectory() as d:
+        out = os.path.join(d, 'r.json')
+        grid = ['--K', '0.1:10:4:log', '--mu-b', '0.1,0.2,0.3', '--mu-s', '0.1,0.2,0.3'] \
+            if quick else ['--grid', 'paper']
+        cmd = [sys.executable, '-m', 'shaftbeam_ros.sweep_cli', *grid, '--tau-end',
+               str(tau_end), '--workers', str(workers), '--quiet', '--out', out]
+        env = {**os.environ, 'PYTHONPATH': os.pathsep.join(
+            [REPO] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p])}
+        t0 = time.perf_counter()
+        res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
+        wall = time.perf_counter() - t0
+        if res.returncode != 0:
+            return {'error': res.stderr.strip(), 'returncode': res.returncode}
+        with open(out) as f:
+            r = json.load(f)
+    return {'command': 'sweep ' + ' '.join(cmd[3:-1]) + ' OUT', 'wall_s': wall,
+            'cases': r['count'], 'timing': r['timing'], 'scheduler': r['scheduler']}
+
+
+def run_dask(quick=False, repeat=None):
+    """Only the dask comparison (and the command end to end)."""
+    rep = repeat or (1 if quick else 5)
+    tau_end, dtau = (60.0, 0.01) if quick else (600.0, 0.01)
+    grid = {'n_k': 4, 'n_mu_b': 3, 'n_mu_s': 3} if quick else {}
+    _, (K, mb, ms) = sweep.paper_grid(**grid)
+    r = dask_compare(K, mb, ms, tau_end, dtau, rep, (4, 16) if quick else (16, 64, 256, 1024))
+    r['cli_2_workers'] = cli_end_to_end(tau_end, 2, quick)
+    return r
+
+
 def run(quick=False, plot=None, repeat=None):
     """
     Run the sweep benchmark.
@@ -221,6 +330,7 @@ def run(quick=False, plot=None, repeat=None):
                     'peak_tip_over_lb': float(peaks[i_tip, 1])},
         'twist_range_rad': [float(peaks[:, 0].min()), float(peaks[:, 0].max())],
         'tip_range': [float(peaks[:, 1].min()), float(peaks[:, 1].max())]}
+    res['dask'] = run_dask(quick, repeat)
     if plot:
         res['plot'] = plot_maps(axes_kbs, peaks, plot)
     return res
@@ -232,8 +342,18 @@ def main(argv=None):
     ap.add_argument('--quick', action='store_true', help='36 cases, short horizon')
     ap.add_argument('--plot', default=None, help='PNG path of the (K, mu_b) maps')
     ap.add_argument('--repeat', type=int, default=None)
+    ap.add_argument('--dask-only', action='store_true',
+                    help='only the serial / dask / multiprocessing comparison')
+    ap.add_argument('--out', default=None, help='also write the result (JSON) here')
     a = ap.parse_args(argv)
-    emit(run(a.quick, a.plot, a.repeat))
+    if a.dask_only:
+        res = {'machine_before': machine_info(), 'dask': run_dask(a.quick, a.repeat),
+               'machine_after': machine_info()}
+    else:
+        res = run(a.quick, a.plot, a.repeat)
+    if a.out:
+        dump_json(res, a.out)
+    emit(res)
 
 
 if __name__ == '__main__':

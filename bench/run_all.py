@@ -332,7 +332,30 @@ def _sec_sweep(r):
             + md_table(['tau_end', 'time [s] (1000 cases)', 'us per case per 1000 samples'],
                        sh) + '\n'
             + "Peak twist ratios of the paper's cases (section 3 claims 10x and 40x):\n\n"
-            + md_table(['mu_b', 'mu_s', 'K=1 / K=0.1', 'K=5 / K=0.1'], pc))
+            + md_table(['mu_b', 'mu_s', 'K=1 / K=0.1', 'K=5 / K=0.1'], pc)
+            + _sec_sweep_dask(r.get('dask')))
+
+
+def _sec_sweep_dask(d):
+    if not d or 'serial' not in d:
+        return ''
+    names = {'serial': 'serial (this process)', 'multiprocessing_2': 'forked pool, 2 (old)',
+             'dask_1': 'dask LocalCluster, 1 worker', 'dask_2': 'dask LocalCluster, 2 workers'}
+    rows = [[names[k], d[k]['median_s'], d[k]['min_s'], d[k]['cases_per_s'],
+             d['bit_identical_to_serial'][k]] for k in names]
+    scan = [[c['chunk'], c['tasks'], c['time_s'], c['cases_per_s']]
+            for c in d['chunk_scan_2_workers']]
+    cli = d.get('cli_2_workers', {})
+    end = (f"\n`{cli['command']}`: {fmt(cli['wall_s'])} s wall (cluster start "
+           f"{fmt(cli['scheduler']['cluster_start_s'])} s, compute "
+           f"{fmt(cli['timing']['compute_s'])} s)\n") if 'wall_s' in cli else ''
+    table = md_table(['way', 'median [s]', 'best [s]', 'cases/s', 'bits = serial'], rows)
+    return (f"\n\nSame jobs, {d['cases']} cases, tau 0..{d['tau_end']:g}, {d['repeat']} "
+            'interleaved runs each (cluster start apart: 1 worker '
+            f"{fmt(d['cluster_start_s']['1'])} s, 2 workers {fmt(d['cluster_start_s']['2'])} s)"
+            ':\n\n' + table
+            + '\nChunk size on 2 dask workers:\n\n'
+            + md_table(['cases per task', 'tasks', 'time [s]', 'cases/s'], scan) + end)
 
 
 def _sec_profile(r):

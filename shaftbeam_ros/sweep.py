@@ -477,7 +477,7 @@ def _run_on_cluster(jobs, client, on_done, stall_timeout, poll):
     parts = [None] * len(jobs)
     left = len(jobs)
     try:
-        done = as_completed(futures)
+        done = as_completed(futures, loop=client.loop)   # client need not be the default
         no_worker_since = None
         next_check = time.monotonic() + 1.0
         while left:
