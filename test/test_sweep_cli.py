@@ -110,6 +110,25 @@ def test_external_scheduler_equals_serial_bit_for_bit(cluster, tmp_path, capsys)
         assert got == pytest.approx(ref, rel=1e-10)
 
 
+def test_peak_sweep_with_a_client_equals_serial(cluster):
+    from distributed import Client
+    _, (kk, bb, ss) = sweep.paper_grid(5, 4, 3)
+    with Client(cluster, set_as_default=False) as client:
+        remote = sweep.peak_sweep(kk, bb, ss, tau_end=80.0, chunk=7, client=client)
+    assert np.array_equal(remote, sweep.peak_sweep(kk, bb, ss, tau_end=80.0))
+
+
+def test_a_scheduler_without_workers_is_refused(tmp_path, capsys):
+    from distributed import LocalCluster
+    with LocalCluster(n_workers=0, processes=True, host='127.0.0.1',
+                      dashboard_address='127.0.0.1:0', silence_logs=logging.ERROR) as empty:
+        code, _, err = _run(['--scheduler', empty.scheduler_address, '--connect-timeout', '1',
+                             '--out', str(tmp_path / 'r.json')], capsys)
+    assert code == 2
+    assert err == (f'sweep: error: the scheduler at {empty.scheduler_address} has no worker '
+                   '(waited 1 s)\n')
+
+
 def test_local_cluster_of_two_workers_equals_serial(tmp_path, capsys):
     ser, loc = tmp_path / 'serial.json', tmp_path / 'local.json'
     assert _run(SMALL + ['--serial', '--quiet', '--out', str(ser)], capsys)[0] == 0
