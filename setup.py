@@ -57,6 +57,7 @@ setup(
             'fidelity_report = shaftbeam_ros.tools.fidelity_report:main',
             'hardware_report = shaftbeam_ros.tools.hardware_report:main',
             'live_view = shaftbeam_ros.ros.live_view:main',
+            'sweep = shaftbeam_ros.tools.sweep_cli:main',
         ],
     },
 )

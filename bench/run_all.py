@@ -36,6 +36,7 @@ import bench_offline
 import bench_realtime
 import bench_sweep
 from common import dump_json, fmt, machine_info, md_table, REPO
+from shaftbeam_ros.progress import Progress
 
 ALL = ('offline', 'sweep', 'realtime', 'latency', 'lockstep', 'profile')
 MAP_PNG = os.path.join(REPO, 'docs', 'figures', 'performance', 'sweep_map.png')
@@ -76,18 +77,20 @@ def run(quick=False, out=None, only=ALL):
         'profile': lambda: {**bench_realtime.profile_sim(1000, 10.0, logdir),
                             'publish_costs': bench_realtime.publish_costs(logdir=logdir)},
     }
-    for name in only:
-        if quick and name == 'profile':
-            continue
-        t0 = time.monotonic()
-        print(f'[run_all] {name} ...', file=sys.stderr, flush=True)
-        try:
-            r = jobs[name]()
-        except Exception:  # noqa: BLE001 - record the failure, go on with the others
-            r = {'error': traceback.format_exc()}
-        r['wall_s'] = time.monotonic() - t0
-        res['benchmarks'][name] = r
-        print(f'[run_all] {name} done in {r["wall_s"]:.1f} s', file=sys.stderr, flush=True)
+    todo = [name for name in only if not (quick and name == 'profile')]
+    # the [run_all] lines always (logs); the progress line only on a terminal
+    with Progress(len(todo), 'run_all', unit='benchmarks') as bar:
+        for name in todo:
+            t0 = time.monotonic()
+            bar.note(f'[run_all] {name} ...')
+            try:
+                r = jobs[name]()
+            except Exception:  # noqa: BLE001 - record the failure, go on with the others
+                r = {'error': traceback.format_exc()}
+            r['wall_s'] = time.monotonic() - t0
+            res['benchmarks'][name] = r
+            bar.note(f'[run_all] {name} done in {r["wall_s"]:.1f} s')
+            bar.advance()
     res['machine_after'] = machine_info()
     res['finished'] = time.strftime('%Y-%m-%d %H:%M:%S %z')
     dump_json(res, os.path.join(out, 'results.json'))
@@ -329,7 +332,30 @@ def _sec_sweep(r):
             + md_table(['tau_end', 'time [s] (1000 cases)', 'us per case per 1000 samples'],
                        sh) + '\n'
             + "Peak twist ratios of the paper's cases (section 3 claims 10x and 40x):\n\n"
-            + md_table(['mu_b', 'mu_s', 'K=1 / K=0.1', 'K=5 / K=0.1'], pc))
+            + md_table(['mu_b', 'mu_s', 'K=1 / K=0.1', 'K=5 / K=0.1'], pc)
+            + _sec_sweep_dask(r.get('dask')))
+
+
+def _sec_sweep_dask(d):
+    if not d or 'serial' not in d:
+        return ''
+    names = {'serial': 'serial (this process)', 'multiprocessing_2': 'forked pool, 2 (old)',
+             'dask_1': 'dask LocalCluster, 1 worker', 'dask_2': 'dask LocalCluster, 2 workers'}
+    rows = [[names[k], d[k]['median_s'], d[k]['min_s'], d[k]['cases_per_s'],
+             d['bit_identical_to_serial'][k]] for k in names]
+    scan = [[c['chunk'], c['tasks'], c['time_s'], c['cases_per_s']]
+            for c in d['chunk_scan_2_workers']]
+    cli = d.get('cli_2_workers', {})
+    end = (f"\n`{cli['command']}`: {fmt(cli['wall_s'])} s wall (cluster start "
+           f"{fmt(cli['scheduler']['cluster_start_s'])} s, compute "
+           f"{fmt(cli['timing']['compute_s'])} s)\n") if 'wall_s' in cli else ''
+    table = md_table(['way', 'median [s]', 'best [s]', 'cases/s', 'bits = serial'], rows)
+    return (f"\n\nSame jobs, {d['cases']} cases, tau 0..{d['tau_end']:g}, {d['repeat']} "
+            'interleaved runs each (cluster start apart: 1 worker '
+            f"{fmt(d['cluster_start_s']['1'])} s, 2 workers {fmt(d['cluster_start_s']['2'])} s)"
+            ':\n\n' + table
+            + '\nChunk size on 2 dask workers:\n\n'
+            + md_table(['cases per task', 'tasks', 'time [s]', 'cases/s'], scan) + end)
 
 
 def _sec_profile(r):

@@ -51,8 +51,6 @@ DYNAMIC_OK = {
     ('ros.experiment', '_msg_class'): 'type names from the graph are checked against the '
                                       'Jazzy type store (standard message packages) before '
                                       'import',
-    ('sim.sweep', '_openblas_calls'): 'reloads only OpenBLAS libraries already mapped into '
-                                      'this process (/proc/self/maps)',
 }
 #: command entry points that may touch DDS
 COMMANDS = {('ros.sim_node', 'main'), ('ros.experiment', 'main'),
