@@ -48,6 +48,7 @@ import math
 import numpy as np
 
 from .integrate import IntegrationError, zoh_discretize
+from .._validate import choice, number
 from ..physics import paper_model as model_module
 from ..physics.dc_motor import DCMotorParams, MotorStepper
 from ..physics.paper_model import ShaftBeamModel
@@ -90,35 +91,6 @@ FIXED_WHILE_RUNNING = (
 
 #: Reasons a command is counted in :attr:`Simulator.command_counts`.
 COMMAND_COUNT_KEYS = ('accepted', 'clamped', 'out_of_range', 'non_finite')
-
-
-def _num(name, value, unit, lo=None, hi=None, lo_open=False, integer=False):
-    """Validate one number; return it as float (or int); raise ValueError naming it."""
-    if isinstance(value, bool):
-        raise ValueError(f'{name} must be a number [{unit}], got {value!r}')
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f'{name} must be a number [{unit}], got {value!r}') from None
-    if not math.isfinite(v):
-        raise ValueError(f'{name} must be finite [{unit}], got {value!r}')
-    if lo is not None and (v < lo or (lo_open and v == lo)):
-        raise ValueError(f"{name} must be {'>' if lo_open else '>='} {lo:g} {unit}, "
-                         f'got {value!r}')
-    if hi is not None and v > hi:
-        raise ValueError(f'{name} must be <= {hi:g} {unit}, got {value!r}')
-    if integer:
-        if v != int(v):
-            raise ValueError(f'{name} must be a whole number [{unit}], got {value!r}')
-        return int(v)
-    return v
-
-
-def _choice(name, value, options):
-    if value not in options:
-        raise ValueError(f'{name} must be one of {", ".join(map(repr, options))}, '
-                         f'got {value!r}')
-    return value
 
 
 @dataclass(frozen=True)
@@ -211,31 +183,31 @@ class SimConfig:
         if not isinstance(self.params, NondimParams):
             raise TypeError(f'params must be NondimParams, got {type(self.params).__name__}')
         s = object.__setattr__
-        s(self, 'servo_omega_c', _num('servo_omega_c', self.servo_omega_c, 'rad/s', lo=0.0,
-                                      lo_open=True))
-        s(self, 'servo_zeta_c', _num('servo_zeta_c', self.servo_zeta_c, '[-]', lo=0.0,
-                                     lo_open=True, hi=10.0))
-        s(self, 'physics_rate_hz', _num('physics_rate_hz', self.physics_rate_hz, 'Hz', lo=1,
-                                        hi=1_000_000, integer=True))
-        s(self, 'steps_per_period', _num('steps_per_period', self.steps_per_period, '[-]',
-                                         lo=1, hi=1_000_000, integer=True))
-        _choice('command_mode', self.command_mode, COMMAND_MODES)
-        s(self, 'position_limit', _num('position_limit', self.position_limit, 'rad', lo=0.0,
+        s(self, 'servo_omega_c', number('servo_omega_c', self.servo_omega_c, 'rad/s', lo=0.0,
+                                        lo_open=True))
+        s(self, 'servo_zeta_c', number('servo_zeta_c', self.servo_zeta_c, '[-]', lo=0.0,
+                                       lo_open=True, hi=10.0))
+        s(self, 'physics_rate_hz', number('physics_rate_hz', self.physics_rate_hz, 'Hz', lo=1,
+                                          hi=1_000_000, integer=True))
+        s(self, 'steps_per_period', number('steps_per_period', self.steps_per_period, '[-]',
+                                           lo=1, hi=1_000_000, integer=True))
+        choice('command_mode', self.command_mode, COMMAND_MODES)
+        s(self, 'position_limit', number('position_limit', self.position_limit, 'rad', lo=0.0,
+                                         lo_open=True))
+        s(self, 'torque_limit', number('torque_limit', self.torque_limit, 'N m', lo=0.0,
                                        lo_open=True))
-        s(self, 'torque_limit', _num('torque_limit', self.torque_limit, 'N m', lo=0.0,
-                                     lo_open=True))
-        _choice('limit_policy', self.limit_policy, LIMIT_POLICIES)
-        s(self, 'command_timeout', _num('command_timeout', self.command_timeout, 's', lo=0.0))
+        choice('limit_policy', self.limit_policy, LIMIT_POLICIES)
+        s(self, 'command_timeout', number('command_timeout', self.command_timeout, 's', lo=0.0))
         for name in ('initial_theta_m', 'initial_q_s', 'initial_q_b'):
-            s(self, name, _num(name, getattr(self, name), '[-]'))
+            s(self, name, number(name, getattr(self, name), '[-]'))
         if abs(self.initial_theta_m) > self.position_limit:
             raise ValueError(f'initial_theta_m = {self.initial_theta_m:g} rad is beyond '
                              f'position_limit = {self.position_limit:g} rad')
-        _choice('root_load_model', self.root_load_model, ROOT_LOAD_MODELS)
-        s(self, 'shaft_modes', _num('shaft_modes', self.shaft_modes, '[-]', lo=1, hi=50,
-                                    integer=True))
-        s(self, 'beam_modes', _num('beam_modes', self.beam_modes, '[-]', lo=1, hi=50,
-                                   integer=True))
+        choice('root_load_model', self.root_load_model, ROOT_LOAD_MODELS)
+        s(self, 'shaft_modes', number('shaft_modes', self.shaft_modes, '[-]', lo=1, hi=50,
+                                      integer=True))
+        s(self, 'beam_modes', number('beam_modes', self.beam_modes, '[-]', lo=1, hi=50,
+                                     integer=True))
         if not isinstance(self.model_basis, str) or not self.model_basis:
             raise ValueError(f'model_basis must be a non-empty string, got {self.model_basis!r}')
         self._check_hardware()
@@ -267,12 +239,12 @@ class SimConfig:
                     f'{self.beam_modes} modes, basis {self.model_basis!r}')
         for name, hi in (('sensor_encoder_counts_per_rev', 1e9), ('sensor_seed', 2 ** 31 - 1),
                          ('sensor_latency_steps', 1e5)):
-            s(self, name, _num(name, getattr(self, name), '[-]', lo=0, hi=hi, integer=True))
-        _choice('sensor_encoder_mode', self.sensor_encoder_mode, ENCODER_MODES)
+            s(self, name, number(name, getattr(self, name), '[-]', lo=0, hi=hi, integer=True))
+        choice('sensor_encoder_mode', self.sensor_encoder_mode, ENCODER_MODES)
         for name, unit in (('sensor_moment_noise_std', 'N m'), ('sensor_shear_noise_std', 'N')):
-            s(self, name, _num(name, getattr(self, name), unit, lo=0.0))
+            s(self, name, number(name, getattr(self, name), unit, lo=0.0))
         for name, unit in (('sensor_moment_bias', 'N m'), ('sensor_shear_bias', 'N')):
-            s(self, name, _num(name, getattr(self, name), unit))
+            s(self, name, number(name, getattr(self, name), unit))
 
     @property
     def sensors_enabled(self):
