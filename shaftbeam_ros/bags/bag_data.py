@@ -25,8 +25,9 @@ import json
 import numpy as np
 
 from .bag_io import custom_data, read_messages
+from ..interface import JOINT_NAMES
 
-JOINTS = ('motor', 'disk', 'shaft_twist', 'beam_tip')
+JOINTS = JOINT_NAMES
 
 
 def _stamp(msg):

@@ -46,10 +46,11 @@ import yaml
 
 from . import presets
 from .. import _share
+from ..interface import CONTROLLER_MODULES
 from ..physics.paper_model import ShaftBeamModel
 from ..physics.params import ServoParams
 
-CONTROLLERS = ('none', 'step_commander', 'pd_controller', 'shear_feedback_controller')
+CONTROLLERS = ('none', *CONTROLLER_MODULES)
 STORAGES = ('mcap', 'sqlite3')
 _TOP = {'name', 'description', 'preset', 'model', 'command_mode', 'duration', 'initial',
         'sim', 'controller', 'record'}

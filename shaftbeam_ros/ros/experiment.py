@@ -66,19 +66,12 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 import yaml
 
+from .. import interface
 from ..bags import bag_io
 from ..parameters import scenario as scenario_mod
 
 #: Topics of the sim_node interface (relative names) and their types.
-KNOWN_TOPICS = {
-    'joint_states': 'sensor_msgs/msg/JointState',
-    'beam_root_wrench': 'geometry_msgs/msg/WrenchStamped',
-    'joint_command': 'sensor_msgs/msg/JointState',
-    'motor_command': 'std_msgs/msg/Float64',
-    'clock': 'rosgraph_msgs/msg/Clock',
-    'diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
-    'beam_marker': 'visualization_msgs/msg/Marker',
-}
+KNOWN_TOPICS = interface.TOPICS
 #: Recorded from the start, before any child exists (rcl's rosout QoS: reliable, transient
 #: local, 10 s lifespan; parameter events: reliable, volatile).
 GRAPH_TOPICS = {
@@ -475,7 +468,7 @@ class _Experiment:
     def _start_controller(self, log):
         scn = self.scn
         self.tmp = tempfile.mkdtemp(prefix='shaftbeam_exp_')
-        cmd = [sys.executable, '-m', f'shaftbeam_ros.ros.controllers.{scn.controller}',
+        cmd = [sys.executable, '-m', interface.CONTROLLER_MODULES[scn.controller],
                '--ros-args', '--params-file', _controller_params_file(scn, self.tmp)]
         # own session: a Ctrl-C in the terminal reaches this process only, which then
         # stops the controller in order (after the sim)

@@ -57,12 +57,13 @@ except ImportError:                   # a runtime extra: main() says how to inst
 
 from . import cdr
 from .. import _share
+from ..interface import JOINT_NAMES
 
 DEFAULT_HOST = '127.0.0.1'
 DEFAULT_PORT = 8765
 NS_PER_S = 1_000_000_000
 TIME_BROADCAST_PERIOD = 1.0 / 30.0    # [s] wall time between server time updates at most
-JOINTS = ('motor', 'disk', 'shaft_twist', 'beam_tip')
+JOINTS = JOINT_NAMES
 SIGNALS_TOPIC = 'live_view/signals'
 SCENE_TOPIC = 'live_view/beam_scene'
 LAYOUT_FILE = 'shaftbeam_layout.json'

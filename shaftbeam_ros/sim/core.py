@@ -49,6 +49,7 @@ import numpy as np
 
 from .integrate import IntegrationError, zoh_discretize
 from .._validate import choice, number
+from ..interface import EFFORT_MEANING, JOINT_NAMES  # noqa: F401 - re-exported
 from ..physics import paper_model as model_module
 from ..physics.dc_motor import DCMotorParams, MotorStepper
 from ..physics.paper_model import ShaftBeamModel
@@ -57,17 +58,6 @@ from ..physics.sensors import Encoder, Latency, StrainGauge
 from ..physics.stiffening import StiffenedStepper
 
 NS_PER_S = 1_000_000_000
-
-#: Names of the joint_states entries, in order.
-JOINT_NAMES = ('motor', 'disk', 'shaft_twist', 'beam_tip')
-
-#: What each joint_states effort entry is (SI).
-EFFORT_MEANING = (
-    'motor torque [N m]',
-    'beam root bending moment M_z [N m]',
-    'shaft torque on the disk (elastic + modal damping) [N m]',
-    'beam root shear force F_y [N]',
-)
 
 #: Rows of :attr:`Simulator.y` (SI): the 12 joint_states values, then the extras.
 OUTPUT_ROWS = (
