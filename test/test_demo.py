@@ -75,6 +75,17 @@ def _marked():
     return found
 
 
+def _as_from_a_terminal():
+    """
+    Start the demo with SIGINT / SIGQUIT at their defaults, as a terminal user would.
+
+    A background job (nohup, ``&``, some CI runners) starts with SIGINT ignored, and bash
+    cannot trap a signal it was started ignoring: the Ctrl-C tests would then test nothing.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGQUIT, signal.SIG_DFL)
+
+
 class Demo:
     """``bash scripts/demo.sh`` in a session of its own; stdout lines arrive in a queue."""
 
@@ -88,7 +99,8 @@ class Demo:
             p for p in env['PYTHONPATH'].split(os.pathsep) if Path(p) != REPO)
         self.proc = subprocess.Popen(
             ['bash', str(DEMO), *args], cwd=str(ws), env=env, stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE, text=True, start_new_session=True)
+            stderr=subprocess.PIPE, text=True, start_new_session=True,
+            preexec_fn=_as_from_a_terminal)
         self.lines = queue.Queue()
         self.out, self.err = [], []
         self._readers = [threading.Thread(target=self._read, args=(s, keep, q), daemon=True)
