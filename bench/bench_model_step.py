@@ -31,21 +31,21 @@ import time
 
 from common import BENCH_DIR, summary  # noqa: I100  (bench-local module, sets sys.path)
 import numpy as np
-from shaftbeam_ros.parameters import presets
+from shaftbeam_ros.parameters import build, files, schema
 from shaftbeam_ros.sim.core import Simulator
 
 PRESETS = ('paper_fig6', 'bench_rig', 'srv02_flexible_link')
 
 
 def _values(preset, **override):
-    v = presets.defaults()
-    v.update(presets.load_file(presets.resolve_preset(preset)))
+    v = schema.defaults()
+    v.update(files.load_file(files.resolve_preset(preset)))
     v.update(override)
     return v
 
 
 def _time(values, periods):
-    sim = Simulator(presets.sim_config(values))
+    sim = Simulator(build.sim_config(values))
     cmd = 0.1 if values['command_mode'] != 'position' else 0.5
     sim.set_command(cmd)
     for _ in range(1000):

@@ -28,7 +28,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
-from shaftbeam_ros.parameters import presets
+from shaftbeam_ros.parameters import files
 from shaftbeam_ros.physics import dc_motor as dm
 from shaftbeam_ros.physics.paper_model import OUTPUT_NAMES, ShaftBeamModel
 from shaftbeam_ros.physics.params import paper_params, PhysicalParams
@@ -220,7 +220,7 @@ def test_srv02_preset_params_and_nondim():
 
 def test_yaml_preset_matches_the_code():
     path = Path(__file__).resolve().parent.parent / 'config' / 'srv02_flexible_link.yaml'
-    params = presets.parameters_block(yaml.safe_load(path.read_text()))
+    params = files.parameters_block(yaml.safe_load(path.read_text()))
     phys = dm.srv02_flexible_link_params()
     phys_keys = ('EI', 'm_b', 'l_b', 'GI_p', 'l_s', 'J_s', 'J_d', 'r', 'J_m', 'zeta_s',
                  'zeta_b')

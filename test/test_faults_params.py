@@ -34,7 +34,7 @@ from fault_report import case, Checks
 import pytest
 from ros_helpers import child_env, diag_values, REPO, RosClient, spawn_node
 from sensor_msgs.msg import JointState
-from shaftbeam_ros.parameters.presets import PARAMETERS
+from shaftbeam_ros.parameters.schema import PARAMETERS
 
 pytest_plugins = ['fault_report']
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(180)]

@@ -36,7 +36,7 @@ import math
 import numpy as np
 import pytest
 
-from shaftbeam_ros.parameters import presets
+from shaftbeam_ros.parameters import build, files, schema
 from shaftbeam_ros.physics import model_fidelity as mf
 from shaftbeam_ros.physics.multimode import MultiModeModel
 from shaftbeam_ros.physics.paper_model import ShaftBeamModel
@@ -98,15 +98,15 @@ def test_amplitude_map_matches_compare_at_grid_points():
 
 
 def _values(preset, **over):
-    v = presets.defaults()
-    v.update(presets.load_file(presets.resolve_preset(preset)))
+    v = schema.defaults()
+    v.update(files.load_file(files.resolve_preset(preset)))
     v.update(over)
     return v
 
 
 def test_summary_of_the_default_preset_quotes_the_errors_and_the_switch():
     v = _values('paper_fig6')
-    p = presets.model_params(v)
+    p = build.model_params(v)
     lines = mf.model_summary(p, v['shaft_modes'], v['beam_modes'], v['model_basis'])
     text = '\n'.join(lines)
     assert "paper's 1 + 1 model" in text and 'model_basis:=converged' in text
@@ -127,7 +127,7 @@ def test_summary_of_the_rig_presets_names_the_converged_model():
     for name in ('bench_rig', 'srv02_flexible_link'):
         v = _values(name)
         assert v['model_basis'] == 'converged'
-        p = presets.model_params(v)
+        p = build.model_params(v)
         text = '\n'.join(mf.model_summary(p, v['shaft_modes'], v['beam_modes'],
                                           v['model_basis']))
         assert 'converged basis' in text

@@ -23,7 +23,7 @@ why the presets are keyed ``/**/sim_node:``; the package's own loader reads both
 
 import pytest
 from ros_helpers import REPO, RosClient, spawn_node
-from shaftbeam_ros.parameters import presets
+from shaftbeam_ros.parameters import files, schema
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
 
@@ -41,8 +41,8 @@ def _read_back(ros_domain, path, ns='/rig1'):
 
 
 def test_a_preset_applies_to_a_namespaced_rig(ros_domain):
-    fig3 = presets.load_file(REPO / 'config' / 'paper_fig3.yaml')
-    default = presets.load_file(presets.resolve_preset(presets.DEFAULT_PRESET))
+    fig3 = files.load_file(REPO / 'config' / 'paper_fig3.yaml')
+    default = files.load_file(files.resolve_preset(schema.DEFAULT_PRESET))
     assert fig3['K'] != default['K']           # else the check below could not fail
     got = _read_back(ros_domain, REPO / 'config' / 'paper_fig3.yaml')
     assert got == {k: fig3[k] for k in KEYS}
@@ -52,7 +52,7 @@ def test_old_keying_misses_a_namespace_but_the_loader_reads_it(ros_domain, tmp_p
     text = (REPO / 'config' / 'paper_fig3.yaml').read_text()
     old = tmp_path / 'old.yaml'
     old.write_text(text.replace('/**/sim_node:', 'sim_node:'))
-    assert presets.load_file(old) == presets.load_file(REPO / 'config' / 'paper_fig3.yaml')
+    assert files.load_file(old) == files.load_file(REPO / 'config' / 'paper_fig3.yaml')
     got = _read_back(ros_domain, old)
-    default = presets.load_file(presets.resolve_preset(presets.DEFAULT_PRESET))
+    default = files.load_file(files.resolve_preset(schema.DEFAULT_PRESET))
     assert got['K'] == default['K']            # rcl ignored the block: the default preset

@@ -18,8 +18,8 @@ import math
 from pathlib import Path
 
 import pytest
-from shaftbeam_ros.parameters import presets
-from shaftbeam_ros.parameters.presets import PresetError
+from shaftbeam_ros.parameters import build, files, schema
+from shaftbeam_ros.parameters.schema import PresetError
 import yaml
 
 REPO = Path(__file__).resolve().parents[1]
@@ -38,9 +38,9 @@ G_ST, RHO_ST = 80.0e9, 7870.0          # steel AISI 1018
 
 
 def _config(values):
-    merged = presets.defaults()
+    merged = schema.defaults()
     merged.update(values)
-    return presets.sim_config(merged)
+    return build.sim_config(merged)
 
 
 def _write(tmp_path, body, name='p.yaml'):
@@ -51,7 +51,7 @@ def _write(tmp_path, body, name='p.yaml'):
 
 @pytest.mark.parametrize('fig', sorted(PAPER_FIGURES))
 def test_paper_presets_are_the_papers_cases(fig):
-    values = presets.load_file(CONFIG / f'paper_fig{fig}.yaml')
+    values = files.load_file(CONFIG / f'paper_fig{fig}.yaml')
     c = _config(values)
     K, mu_b, mu_s = PAPER_FIGURES[fig]
     p = c.params
@@ -67,16 +67,16 @@ def test_paper_presets_are_the_papers_cases(fig):
 
 
 def test_default_preset_is_fig6_and_schema_defaults_match_it():
-    assert presets.DEFAULT_PRESET == 'paper_fig6'
-    assert presets.resolve_preset('paper_fig6') == presets.resolve_preset('paper_fig6.yaml')
-    values = presets.load_file(presets.resolve_preset(presets.DEFAULT_PRESET))
-    d = presets.defaults()
-    for key in presets.NONDIM_KEYS + presets.SHARED_MODEL_KEYS:
+    assert schema.DEFAULT_PRESET == 'paper_fig6'
+    assert files.resolve_preset('paper_fig6') == files.resolve_preset('paper_fig6.yaml')
+    values = files.load_file(files.resolve_preset(schema.DEFAULT_PRESET))
+    d = schema.defaults()
+    for key in schema.NONDIM_KEYS + schema.SHARED_MODEL_KEYS:
         assert values[key] == d[key], key
 
 
 def test_bench_rig_numbers_follow_from_the_cited_constants():
-    values = presets.load_file(CONFIG / 'bench_rig.yaml')
+    values = files.load_file(CONFIG / 'bench_rig.yaml')
     assert values['model_units'] == 'physical'
     d, ls = 0.006, 0.3                          # steel shaft
     ip = math.pi * d ** 4 / 32
@@ -105,7 +105,7 @@ def test_all_own_presets_are_ros_parameter_files():
         doc = yaml.safe_load((CONFIG / f'{name}.yaml').read_text())
         # keyed for any namespace (rcl applies '/**/sim_node' to /rig1/sim_node too)
         assert list(doc) == ['/**/sim_node'] and list(doc['/**/sim_node']) == ['ros__parameters']
-        assert name in presets.list_presets()
+        assert name in files.list_presets()
 
 
 def test_physical_keys_of_params_physicalparams_are_accepted(tmp_path):
@@ -113,7 +113,7 @@ def test_physical_keys_of_params_physicalparams_are_accepted(tmp_path):
         f'    {k}: {v!r}\n' for k, v in {
             'EI': 1.15, 'm_b': 0.135, 'l_b': 0.5, 'GI_p': 10.0, 'l_s': 0.3, 'J_s': 3e-7,
             'J_d': 2.6e-4, 'r': 0.05, 'J_m': 3e-5, 'zeta_s': 0.01, 'zeta_b': 0.01}.items()))
-    values = presets.load_file(p)
+    values = files.load_file(p)
     assert values['model_units'] == 'physical'
     assert _config(values).params.K == pytest.approx((1.15 / 0.5) / (10.0 / 0.3))
 
@@ -131,7 +131,7 @@ def test_physical_keys_of_params_physicalparams_are_accepted(tmp_path):
 def test_errors_name_the_file_and_the_key(tmp_path, body, key, words):
     p = _write(tmp_path, 'sim_node:\n  ros__parameters:\n' + body)
     with pytest.raises(PresetError) as info:
-        presets.load_file(p)
+        files.load_file(p)
     msg = str(info.value)
     assert msg.startswith(f'{p}: {key}: '), msg
     assert words in msg, msg
@@ -153,7 +153,7 @@ def test_errors_name_the_file_and_the_key(tmp_path, body, key, words):
 def test_inconsistent_sets_are_rejected_with_the_reason(tmp_path, body, words):
     p = _write(tmp_path, 'sim_node:\n  ros__parameters:\n' + body)
     with pytest.raises(PresetError, match=words) as info:
-        presets.load_file(p)
+        files.load_file(p)
     assert str(info.value).startswith(str(p))
 
 
@@ -166,43 +166,43 @@ def test_inconsistent_sets_are_rejected_with_the_reason(tmp_path, body, words):
 def test_malformed_files(tmp_path, text, words):
     p = _write(tmp_path, text)
     with pytest.raises(PresetError, match=words.replace('[', r'\[').replace('(', r'\(')):
-        presets.load_file(p)
+        files.load_file(p)
 
 
 def test_missing_file_and_unknown_preset(tmp_path):
     with pytest.raises(PresetError, match='cannot read'):
-        presets.load_file(tmp_path / 'nope.yaml')
+        files.load_file(tmp_path / 'nope.yaml')
     with pytest.raises(PresetError, match='available: .*paper_fig6'):
-        presets.resolve_preset('no_such_rig')
+        files.resolve_preset('no_such_rig')
     with pytest.raises(PresetError, match='not a preset name'):
-        presets.resolve_preset('../etc/passwd')
+        files.resolve_preset('../etc/passwd')
 
 
 def test_wildcard_block_and_nested_keys_are_accepted(tmp_path):
     p = _write(tmp_path, '/**:\n  ros__parameters:\n    K: 5.0\n    lockstep: true\n')
-    assert presets.load_file(p) == {'K': 5.0, 'lockstep': True, 'model_units': 'nondimensional'}
+    assert files.load_file(p) == {'K': 5.0, 'lockstep': True, 'model_units': 'nondimensional'}
 
 
 def test_check_value_types(tmp_path):
-    assert presets.check_value('K', math.inf) == math.inf
-    assert presets.check_value('K', 2) == 2.0 and isinstance(presets.check_value('K', 2), float)
+    assert schema.check_value('K', math.inf) == math.inf
+    assert schema.check_value('K', 2) == 2.0 and isinstance(schema.check_value('K', 2), float)
     p = _write(tmp_path, 'sim_node:\n  ros__parameters:\n    omega_ref: 1e1\n    K: .inf\n')
-    assert presets.load_file(p)['omega_ref'] == 10.0
+    assert files.load_file(p)['omega_ref'] == 10.0
     with pytest.raises(ValueError, match='true or false'):
-        presets.check_value('lockstep', 1)
+        schema.check_value('lockstep', 1)
     with pytest.raises(ValueError, match='unknown parameter'):
-        presets.check_value('Kk', 1.0)
+        schema.check_value('Kk', 1.0)
 
 
 def test_every_parameter_has_a_description_unit_and_range():
-    for p in presets.PARAMETERS:
+    for p in schema.PARAMETERS:
         assert p.description and p.type in ('double', 'integer', 'string', 'bool')
         if p.type in ('double', 'integer'):
             assert p.lo is not None and p.hi is not None and p.lo <= p.default <= p.hi, p.name
             assert p.unit, p.name
-        presets.check_value(p.name, p.default)
+        schema.check_value(p.name, p.default)
 
 
 def test_docs_interface_prints_the_parameter_table():
     doc = (REPO / 'docs' / 'interface.md').read_text()
-    assert presets.parameter_table_markdown() in doc
+    assert schema.parameter_table_markdown() in doc

@@ -52,7 +52,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from shaftbeam_ros.control import laws as control, trajectory
 from shaftbeam_ros.interface import CONTROLLER_MODULES
-from shaftbeam_ros.parameters import presets, scenario
+from shaftbeam_ros.parameters import build, files, scenario, schema
 from shaftbeam_ros.physics.paper_model import ShaftBeamModel
 from shaftbeam_ros.physics.params import beam_inertia_fraction, NondimParams, ServoParams
 from shaftbeam_ros.sim.core import Simulator
@@ -168,14 +168,14 @@ MODEL_KEYS = ('K', 'mu_b', 'mu_s', 'r_ratio', 'zeta_s', 'zeta_b', 'jm_ratio', 'o
 @example(changes={'K': 1e-20}, mode='torque', cmds=[])             # crashed the node before
 @example(changes={'jm_ratio': 1e-300}, mode='torque', cmds=[])
 def _any_value_set_builds_a_finite_simulator_or_is_refused(changes, mode, cmds):
-    values = presets.defaults()
-    values.update(presets.load_file(presets.resolve_preset('paper_fig6')))
+    values = schema.defaults()
+    values.update(files.load_file(files.resolve_preset('paper_fig6')))
     values.update(changes)
     values['command_mode'] = mode
     try:
         for k, v in changes.items():
-            presets.check_value(k, v)
-        config = presets.check_config(values)
+            schema.check_value(k, v)
+        config = build.check_config(values)
     except ValueError:
         return                                     # refused: what the node reports
     sim = Simulator(config)
@@ -212,10 +212,10 @@ OPS = st.lists(st.one_of(st.tuples(st.just('cmd'), NASTY),
 @given(ops=OPS, mode=st.sampled_from(['position', 'torque']),
        policy=st.sampled_from(['clamp', 'reject']))
 def _simulator_counts_every_command_and_stays_finite(ops, mode, policy):
-    values = presets.defaults()
-    values.update(presets.load_file(presets.resolve_preset('paper_fig6')))
+    values = schema.defaults()
+    values.update(files.load_file(files.resolve_preset('paper_fig6')))
     values.update(command_mode=mode, limit_policy=policy)
-    config = presets.sim_config(values)
+    config = build.sim_config(values)
     sim = Simulator(config)
     limit = config.position_limit if mode == 'position' else config.torque_limit
     want = dict.fromkeys(('accepted', 'clamped', 'out_of_range', 'non_finite'), 0)
@@ -343,7 +343,7 @@ PARAM_VALUES = st.one_of(NASTY, st.integers(-10 ** 12, 10 ** 12), st.booleans(),
 
 
 @NODE_SETTINGS
-@given(changes=st.lists(st.tuples(st.sampled_from([p.name for p in presets.PARAMETERS]),
+@given(changes=st.lists(st.tuples(st.sampled_from([p.name for p in schema.PARAMETERS]),
                                   PARAM_VALUES), min_size=1, max_size=3),
        atomic=st.booleans())
 @example(changes=[('mu_s', 1e-300)], atomic=False)
@@ -645,7 +645,7 @@ YAML_VALUES = st.recursive(
     st.one_of(st.none(), st.booleans(), st.integers(), st.floats(), st.text(max_size=5)),
     lambda c: st.one_of(st.lists(c, max_size=3),
                         st.dictionaries(st.text(max_size=5), c, max_size=3)), max_leaves=8)
-KEYS = st.one_of(st.sampled_from([p.name for p in presets.PARAMETERS]), st.text(max_size=8))
+KEYS = st.one_of(st.sampled_from([p.name for p in schema.PARAMETERS]), st.text(max_size=8))
 
 
 @SETTINGS
@@ -662,8 +662,8 @@ def _preset_reader_only_raises_its_error(doc):
         else:
             path.write_text(doc, encoding='utf-8', errors='surrogatepass')
         try:
-            presets.load_file(path)
-        except presets.PresetError as exc:
+            files.load_file(path)
+        except schema.PresetError as exc:
             assert str(exc)
 
 

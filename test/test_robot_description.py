@@ -29,7 +29,7 @@ import numpy as np
 import pytest
 from ros_helpers import REPO, RosClient, spawn_node, stamp_ns
 from sensor_msgs.msg import JointState
-from shaftbeam_ros.parameters import presets, robot_description as rd
+from shaftbeam_ros.parameters import build, files, robot_description as rd, schema
 from shaftbeam_ros.sim.core import JOINT_NAMES
 from std_msgs.msg import Float64
 from urdf_parser_py.urdf import URDF
@@ -101,9 +101,9 @@ def forward_kinematics(robot, positions):
 @pytest.mark.parametrize('preset', ['paper_fig6', 'bench_rig', 'srv02_flexible_link'])
 def test_urdf_parses_and_is_sized_as_the_preset(preset):
     robot = _parsed(_urdf(**rd.xacro_mappings(preset)))
-    values = presets.defaults()
-    values.update(presets.load_file(presets.resolve_preset(preset)))
-    p = presets.model_params(values)
+    values = schema.defaults()
+    values.update(files.load_file(files.resolve_preset(preset)))
+    p = build.model_params(values)
     assert robot.get_root() == 'rig_base'
     joints = {j.name: j for j in robot.joints}
     # moving joints named as joint_states; 'disk' = motor + shaft_twist is no joint
@@ -115,7 +115,7 @@ def test_urdf_parses_and_is_sized_as_the_preset(preset):
     assert joints['motor'].limit.effort == pytest.approx(values['torque_limit'])
     # every frame the node stamps is a link: the marker's base frame and beam_root
     links = {link.name for link in robot.links}
-    assert {presets.SPEC['base_frame_id'].default, 'beam_root'} <= links
+    assert {schema.SPEC['base_frame_id'].default, 'beam_root'} <= links
     # at rest the beam root sits at the disk radius, the tip at r + l_b, on the x axis
     poses = forward_kinematics(robot, dict.fromkeys(moving, 0.0))
     r = p.r_ratio * p.beam_length

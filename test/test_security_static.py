@@ -190,14 +190,14 @@ def test_the_guarded_dynamic_import_refuses_names_from_the_network():
 
 def test_yaml_tags_never_construct_python_objects(tmp_path):
     from shaftbeam_ros.control.trajectory import Trajectory
-    from shaftbeam_ros.parameters import presets, scenario
+    from shaftbeam_ros.parameters import files, scenario, schema
     marker = tmp_path / 'ran'
     tag = f"!!python/object/apply:os.system ['touch {marker}']"
     with case('security', 'python/object tags in a preset, a scenario and a sequence') as row:
         f = tmp_path / 'p.yaml'
         f.write_text(f'sim_node:\n  ros__parameters:\n    K: {tag}\n')
-        with pytest.raises(presets.PresetError):
-            presets.load_file(f)
+        with pytest.raises(schema.PresetError):
+            files.load_file(f)
         with pytest.raises(ValueError):
             scenario.load(f'name: x\ndescription: {tag}\n')
         with pytest.raises(ValueError):

@@ -24,7 +24,7 @@ import math
 import numpy as np
 import pytest
 
-from shaftbeam_ros.parameters import presets
+from shaftbeam_ros.parameters import build, files, schema
 from shaftbeam_ros.physics.multimode import MultiModeModel
 from shaftbeam_ros.physics.paper_model import ShaftBeamModel
 from shaftbeam_ros.physics.params import NondimParams, PAPER_CASES, paper_params
@@ -88,18 +88,18 @@ def test_bad_choice_is_refused(bad):
     with pytest.raises(ValueError, match='shaft_end_inertia'):
         NondimParams(shaft_end_inertia=bad)
     with pytest.raises(ValueError):
-        presets.check_value('shaft_end_inertia', bad)
+        schema.check_value('shaft_end_inertia', bad)
 
 
 def test_node_parameter_reaches_the_model():
-    spec = presets.SPEC['shaft_end_inertia']
+    spec = schema.SPEC['shaft_end_inertia']
     assert spec.choices == ('paper', 'physical') and spec.default == 'paper'
     for units, preset in (('nondimensional', 'paper_fig6'), ('physical', 'bench_rig')):
-        values = presets.defaults()
-        values.update(presets.load_file(presets.resolve_preset(preset)))
+        values = schema.defaults()
+        values.update(files.load_file(files.resolve_preset(preset)))
         values.update(shaft_end_inertia='physical', model_basis='paper', shaft_modes=1,
                       beam_modes=1)
         assert values['model_units'] == units
-        m = ModelCore(presets.sim_config(values)).model
+        m = ModelCore(build.sim_config(values)).model
         mu_s = m.params.mu_s
         assert m.beta_s * math.tan(m.beta_s) == pytest.approx(mu_s / (1 - mu_s), rel=1e-12)

@@ -31,7 +31,7 @@ import numpy as np
 import pytest
 from ros_helpers import RosClient
 from sensor_msgs.msg import JointState
-from shaftbeam_ros.parameters import presets
+from shaftbeam_ros.parameters import build, files, schema
 from shaftbeam_ros.physics import modal
 from shaftbeam_ros.physics.dc_motor import DCMotorParams, MotorStepper, srv02_motor
 from shaftbeam_ros.physics.paper_model import ShaftBeamModel
@@ -51,14 +51,14 @@ R_M, K_T, K_M, K_G, ETA_G, ETA_M, B_EQ = 2.6, 7.68e-3, 7.68e-3, 70.0, 0.9, 0.69,
 
 
 def _values(**over):
-    v = presets.defaults()
-    v.update(presets.load_file(SRV02))
+    v = schema.defaults()
+    v.update(files.load_file(SRV02))
     v.update(over)
     return v
 
 
 def _srv02(**over):
-    return Simulator(presets.sim_config(_values(**over)))
+    return Simulator(build.sim_config(_values(**over)))
 
 
 def _params(K=1.0, **kw):

@@ -32,7 +32,7 @@ import pytest
 from ros_helpers import NodeProcess, REPO, RosClient, spawn_node, stamp_ns, wait_until
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from shaftbeam_ros.parameters import presets
+from shaftbeam_ros.parameters import files
 from shaftbeam_ros.physics.paper_model import OUTPUT_NAMES, ShaftBeamModel
 from shaftbeam_ros.physics.params import NondimParams, ServoParams
 from shaftbeam_ros.sim.integrate import simulate
@@ -51,7 +51,7 @@ COL = {n: i for i, n in enumerate(OUTPUT_NAMES)}
 def _preset(name='paper_fig6'):
     """Return the preset's ros__parameters, read straight from the YAML file."""
     doc = yaml.safe_load((REPO / 'config' / f'{name}.yaml').read_text())
-    return presets.parameters_block(doc)
+    return files.parameters_block(doc)
 
 
 def _offline(commands, rate, spp, mode='position', preset='paper_fig6'):

@@ -20,7 +20,7 @@ import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.parameter import Parameter
-from shaftbeam_ros.parameters.presets import PARAMETERS, PresetError
+from shaftbeam_ros.parameters.schema import PARAMETERS, PresetError
 from shaftbeam_ros.ros.sim_node import SimNode
 
 pytestmark = pytest.mark.ros

@@ -28,10 +28,10 @@ actions; what they compute is here, so it is tested without ``launch``:
 import math
 from pathlib import Path
 
-from . import presets
+from . import build, files, schema
 from .. import _share
 
-PACKAGE = presets.PACKAGE
+PACKAGE = files.PACKAGE
 URDF_XACRO = 'urdf/shaftbeam_rig.urdf.xacro'
 RVIZ_CONFIG = 'rviz/shaftbeam.rviz'
 CONTROLLERS_YAML = 'config/ros2_control/shaftbeam_controllers.yaml'
@@ -68,10 +68,10 @@ def share_file(relative):
 
 def _values(preset='', config_file=''):
     """Return the full parameter dict of a preset or file (defaults for the rest)."""
-    path = Path(config_file) if config_file else presets.resolve_preset(
-        preset or presets.DEFAULT_PRESET)
-    merged = presets.defaults()
-    merged.update(presets.load_file(path))
+    path = Path(config_file) if config_file else files.resolve_preset(
+        preset or schema.DEFAULT_PRESET)
+    merged = schema.defaults()
+    merged.update(files.load_file(path))
     return merged
 
 
@@ -96,12 +96,12 @@ def xacro_mappings(preset='', config_file='', **extra):
 
     Raises
     ------
-    presets.PresetError
+    schema.PresetError
         If the preset or file is not valid (the message names file and key).
 
     """
     v = _values(preset, config_file)
-    p = presets.model_params(v)
+    p = build.model_params(v)
     out = {
         'beam_length': repr(float(p.beam_length)),
         'disk_radius': repr(float(p.r_ratio * p.beam_length)),

@@ -33,8 +33,8 @@ Format (every key optional except ``name``; SI units)::
     record: {storage: mcap}   # or sqlite3
 
 The sim_node parameters are merged exactly as the node does (defaults, preset, overrides)
-with :mod:`shaftbeam_ros.parameters.presets`, so the offline model, the control analysis and the
-node see the same rig.
+with :mod:`shaftbeam_ros.parameters` (schema, files, build), so the offline model, the
+control analysis and the node see the same rig.
 """
 
 from dataclasses import dataclass, field
@@ -44,7 +44,7 @@ import os
 
 import yaml
 
-from . import presets
+from . import build, files, schema
 from .. import _share
 from ..interface import CONTROLLER_MODULES
 from ..physics.paper_model import ShaftBeamModel
@@ -88,7 +88,7 @@ class Scenario:
 
     name: str
     description: str = ''
-    values: dict = field(default_factory=presets.defaults)
+    values: dict = field(default_factory=schema.defaults)
     overrides: dict = field(default_factory=dict)
     duration: float = 1.0
     controller: str = 'none'
@@ -99,7 +99,7 @@ class Scenario:
     @property
     def config(self):
         """Return the simulator configuration (shaftbeam_ros.sim.core.SimConfig)."""
-        return presets.sim_config(self.values)
+        return build.sim_config(self.values)
 
     @property
     def params(self):
@@ -277,14 +277,14 @@ def _positive(name, value):
 
 
 def _sim_value(section, key, value):
-    if key not in presets.SPEC:
+    if key not in schema.SPEC:
         raise ValueError(f"scenario '{section}': {key!r} is not a sim_node parameter "
                          '(docs/interface.md lists them)')
-    spec = presets.SPEC[key]
+    spec = schema.SPEC[key]
     if spec.type == 'double' and isinstance(value, int) and not isinstance(value, bool):
         value = float(value)          # scenarios are not typed ROS files: accept 1 for 1.0
     try:
-        return presets.check_value(key, value)
+        return schema.check_value(key, value)
     except ValueError as exc:
         raise ValueError(f"scenario '{section}.{key}' {exc}") from None
 
@@ -313,9 +313,9 @@ def from_mapping(data):
     if not isinstance(name, str) or not name or \
             not all(c.isalnum() or c in '_-' for c in name):
         raise ValueError(f"scenario 'name' must be a non-empty identifier, got {name!r}")
-    preset = data.get('preset', presets.DEFAULT_PRESET)
-    values = presets.defaults()
-    values.update(presets.load_file(presets.resolve_preset(str(preset))))
+    preset = data.get('preset', schema.DEFAULT_PRESET)
+    values = schema.defaults()
+    values.update(files.load_file(files.resolve_preset(str(preset))))
     values['preset'] = str(preset)
     overrides = {}
     model = _mapping(data, 'model')
@@ -333,8 +333,8 @@ def from_mapping(data):
         if key in initial:
             overrides['initial_' + key] = _sim_value('initial', 'initial_' + key,
                                                      initial[key])
-    nd = [k for k in overrides if k in presets.NONDIM_KEYS]
-    ph = [k for k in overrides if k in presets.PHYSICAL_KEYS]
+    nd = [k for k in overrides if k in schema.NONDIM_KEYS]
+    ph = [k for k in overrides if k in schema.PHYSICAL_KEYS]
     if nd and ph:
         raise ValueError(f'scenario mixes nondimensional {nd} and physical {ph} model keys')
     if nd or ph:

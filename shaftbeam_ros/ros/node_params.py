@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-ROS parameter declarations of sim_node, from the schema in :mod:`shaftbeam_ros.parameters.presets`.
+ROS parameter declarations of sim_node, from the schema in :mod:`shaftbeam_ros.parameters.schema`.
 
 Order of precedence (lowest first): the schema default, the preset (or ``config_file``),
 then the node's parameter overrides (``-p``, ``--params-file``, ``parameter_overrides=``).
@@ -33,8 +33,8 @@ from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterVal
                               ParameterException)
 from rclpy.parameter import Parameter
 
-from ..parameters import presets
-from ..parameters.presets import PARAMETERS, PresetError, SOURCE_KEYS, SPEC
+from ..parameters import build, files, schema
+from ..parameters.schema import PARAMETERS, PresetError, SOURCE_KEYS, SPEC
 
 _TYPES = {
     'double': ParameterType.PARAMETER_DOUBLE,
@@ -50,7 +50,7 @@ def descriptor(spec):
 
     Parameters
     ----------
-    spec : presets.ParamSpec
+    spec : schema.ParamSpec
         The entry.
 
     Returns
@@ -124,8 +124,8 @@ def declare_all(node):
     if config_file:
         path = Path(config_file).expanduser()
     else:
-        path = presets.resolve_preset(node.get_parameter('preset').value)
-    file_values = presets.load_file(path)
+        path = files.resolve_preset(node.get_parameter('preset').value)
+    file_values = files.load_file(path)
     values = {}
     for spec in PARAMETERS:
         if spec.name in SOURCE_KEYS:
@@ -133,14 +133,14 @@ def declare_all(node):
             continue
         values[spec.name] = _declare(node, spec, file_values.get(spec.name, spec.default))
     overrides = set(getattr(node, '_parameter_overrides', {}) or {})
-    wrong_set = sorted(overrides & set(presets.inactive_model_keys(values['model_units'])))
+    wrong_set = sorted(overrides & set(build.inactive_model_keys(values['model_units'])))
     if wrong_set:
         raise PresetError(f'{", ".join(wrong_set)} given, but model_units is '
                           f"{values['model_units']!r} (from {path.name}): these would be "
                           'ignored; set model_units or use the other keys',
                           key=wrong_set[0])
     try:
-        config = presets.sim_config(values)
+        config = build.sim_config(values)
     except ValueError as exc:
         raise PresetError(str(exc), path=path) from None
     known = set(SPEC) | {'use_sim_time', 'start_type_description_service'}
@@ -172,20 +172,20 @@ def make_on_set_callback(get_values, apply):
         for p in parameters:
             if p.name not in SPEC:
                 continue                     # use_sim_time and the like: rclpy's business
-            inactive = presets.inactive_model_keys(values['model_units'])
+            inactive = build.inactive_model_keys(values['model_units'])
             if p.name in inactive:
                 return SetParametersResult(
                     successful=False,
                     reason=f"{p.name} is not used: model_units is {values['model_units']!r}")
             try:
-                values[p.name] = presets.check_value(p.name, p.value)
+                values[p.name] = schema.check_value(p.name, p.value)
             except ValueError as exc:
                 return SetParametersResult(successful=False, reason=f'{p.name} {exc}')
             changed.append(p.name)
         if not changed:
             return SetParametersResult(successful=True)
         try:
-            config = presets.sim_config(values)
+            config = build.sim_config(values)
             apply(values, config, changed)
         except ValueError as exc:
             return SetParametersResult(

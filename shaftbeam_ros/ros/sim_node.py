@@ -52,7 +52,7 @@ from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import Marker
 
 from . import cdr, node_params
-from ..parameters.presets import PresetError
+from ..parameters.schema import PresetError
 from ..physics import model_fidelity
 from ..sim.core import beam_shape_matrix, JOINT_NAMES, NS_PER_S, Simulator
 
