@@ -1,0 +1,387 @@
+# Copyright 2026 shaftbeam_ros contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""
+Closed-loop analysis of the control laws on the model (no ROS).
+
+The closed loop of a law (:mod:`shaftbeam_ros.control.laws`) with
+:class:`shaftbeam_ros.physics.paper_model.ShaftBeamModel` is LTI,
+``x' = A_cl x`` with the derivative filter state appended.  This module gives its
+eigenvalues, decay rate (-max Re), the gain margin (factor on the shear gains until a pole
+crosses the imaginary axis), the same loop sampled at the control period with a transport
+delay of whole periods, and a gain design that maximises the decay rate subject to margins.
+"""
+
+from dataclasses import replace
+import math
+
+import numpy as np
+from scipy.linalg import expm
+from scipy.optimize import minimize
+
+from .laws import ShearGains
+from ..physics.paper_model import OUTPUT_NAMES
+
+_IDX = {name: i for i, name in enumerate(OUTPUT_NAMES)}
+
+
+def _nondim_gains(model, gains, mode):
+    """Return (k_f, k_r, T_f, k_p, k_d) in the model's nondimensional units."""
+    p = model.params
+    om = p.omega_ref
+    force = model.output_scales()[_IDX['root_shear']]
+    tf = gains.rate_filter * om
+    if mode == 'position':
+        return gains.k_f * force, gains.k_r * force * om, tf, 0.0, 0.0
+    torque = p.inertia_ref * om * om
+    return (gains.k_f * force / torque, gains.k_r * force * om / torque, tf,
+            gains.k_p / torque, gains.k_d * om / torque)
+
+
+def _loop_pieces(model, gains, shear_output='root_shear'):
+    """State feedback u = K_x x + K_z z + r and filter z' = (F - z)/T, nondimensional."""
+    mode = model.input_mode
+    kf, kr, tf, kp, kd = _nondim_gains(model, gains, mode)
+    c, d = model.output_matrices()
+    cf, df = c[_IDX[shear_output]], float(d[_IDX[shear_output], 0])
+    n = model.n_states
+    kx = np.zeros(n)
+    if mode == 'torque':
+        kx[0] = -kp
+        kx[n // 2] = -kd
+    # u = kx x + (kf + kr/T) F - (kr/T) z + r, F = cf x + df u  (algebraic loop if df != 0)
+    a_f = kf + kr / tf
+    den = 1.0 - a_f * df
+    if abs(den) < 1e-12:
+        raise ValueError('the shear gain makes the algebraic loop through D singular')
+    kx_full = (kx + a_f * cf) / den
+    kz = (-kr / tf) / den
+    kr_ref = 1.0 / den
+    return kx_full, kz, kr_ref, cf, df, tf
+
+
+def closed_loop(model, gains, shear_output='root_shear'):
+    """
+    Build the continuous closed loop of the model with the law (nondimensional time tau).
+
+    Parameters
+    ----------
+    model : ShaftBeamModel
+        Position or torque model.
+    gains : ShearGains
+        SI gains (converted with the model's scales).
+    shear_output : str
+        'root_shear' (modal, the node's default) or 'root_shear_inertial'.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        (A_cl, B_cl): state [x, z] (z = filtered shear, nondimensional); the input is the
+        target angle theta_t [rad] (its rate is taken as 0).
+
+    """
+    kx, kz, kref, cf, df, tf = _loop_pieces(model, gains, shear_output)
+    n = model.n_states
+    a, b = model.A, model.B[:, 0]
+    acl = np.zeros((n + 1, n + 1))
+    acl[:n, :n] = a + np.outer(b, kx)
+    acl[:n, n] = b * kz
+    # F = cf x + df u, u = kx x + kz z + kref r
+    acl[n, :n] = (cf + df * kx) / tf
+    acl[n, n] = (df * kz - 1.0) / tf
+    if model.input_mode == 'torque':
+        kp_nd = _nondim_gains(model, gains, 'torque')[3]
+        r_gain = kp_nd * kref
+    else:
+        r_gain = kref
+    bcl = np.zeros((n + 1, 1))
+    bcl[:n, 0] = b * r_gain
+    bcl[n, 0] = df * r_gain / tf
+    return acl, bcl
+
+
+def eigenvalues(model, gains, shear_output='root_shear'):
+    """
+    Return the closed-loop eigenvalues [1/s] (SI time), sorted by imaginary then real part.
+
+    Parameters
+    ----------
+    model : ShaftBeamModel
+        The model.
+    gains : ShearGains
+        The gains.
+    shear_output : str
+        Which shear output is fed back.
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex eigenvalues lambda [1/s]; the decay rate of a mode is -Re(lambda).
+
+    """
+    acl, _ = closed_loop(model, gains, shear_output)
+    ev = np.linalg.eigvals(acl) * model.params.omega_ref
+    return ev[np.lexsort((ev.real, -ev.imag))]
+
+
+def decay_rate(model, gains, shear_output='root_shear'):
+    """Return the slowest decay rate -max Re(lambda) of the closed loop [1/s]."""
+    return float(-eigenvalues(model, gains, shear_output).real.max())
+
+
+def vibration_modes(model, gains, shear_output='root_shear'):
+    """
+    List the oscillatory closed-loop modes: frequency, damping ratio and decay rate.
+
+    Parameters
+    ----------
+    model : ShaftBeamModel
+        The model.
+    gains : ShearGains
+        The gains.
+    shear_output : str
+        Which shear output is fed back.
+
+    Returns
+    -------
+    list of dict
+        One per complex pair (Im > 0), ascending in frequency: 'omega_d' [rad/s],
+        'zeta' [-], 'decay' [1/s].
+
+    """
+    ev = eigenvalues(model, gains, shear_output)
+    out = []
+    for lam in sorted((e for e in ev if e.imag > 1e-9 * max(1.0, abs(e))),
+                      key=lambda e: e.imag):
+        out.append({'omega_d': float(lam.imag), 'zeta': float(-lam.real / abs(lam)),
+                    'decay': float(-lam.real)})
+    return out
+
+
+def gain_margin(model, gains, g_max=1e3, shear_output='root_shear'):
+    """
+    Find the factor on the shear gains (k_f, k_r) where the loop first becomes unstable.
+
+    Parameters
+    ----------
+    model : ShaftBeamModel
+        The model.
+    gains : ShearGains
+        Nominal gains (must give a stable loop).
+    g_max : float
+        Search limit [-].
+    shear_output : str
+        Which shear output is fed back.
+
+    Returns
+    -------
+    float
+        The smallest g > 1 with a pole on the imaginary axis (inf when none below g_max).
+
+    """
+    def unstable(g):
+        return decay_rate(model, gains.scaled(g), shear_output) <= 0.0
+    if unstable(1.0):
+        raise ValueError('the nominal loop is unstable: no gain margin')
+    grid = np.geomspace(1.0, g_max, 241)
+    prev = 1.0
+    for g in grid[1:]:
+        if unstable(g):
+            lo, hi = prev, g
+            for _ in range(60):
+                mid = math.sqrt(lo * hi)
+                lo, hi = (lo, mid) if unstable(mid) else (mid, hi)
+            return float(hi)
+        prev = g
+    return math.inf
+
+
+def discrete_loop(model, gains, period, delay_steps=1, shear_output='root_shear'):
+    """
+    Build the closed loop sampled at the control period, with a delay of whole periods.
+
+    The plant is stepped exactly (zero-order hold), the controller runs the discrete
+    filter of :class:`ShearFeedbackLaw`, and the command computed from the sample at step
+    k is applied over step k + delay_steps (delay_steps = 0: applied at once).
+
+    Parameters
+    ----------
+    model : ShaftBeamModel
+        The model.
+    gains : ShearGains
+        The gains.
+    period : float
+        Control period [s].
+    delay_steps : int
+        Whole periods between the measurement and the command taking effect.
+    shear_output : str
+        Must have no feedthrough ('root_shear').
+
+    Returns
+    -------
+    numpy.ndarray
+        The transition matrix of [x, filter, delayed commands].
+
+    """
+    kx, kz, _, cf, df, tf_nd = _loop_pieces(model, gains, shear_output)
+    if df != 0.0:
+        raise ValueError('discrete analysis needs an output without feedthrough')
+    n = model.n_states
+    h = float(period) * model.params.omega_ref
+    big = np.zeros((n + 1, n + 1))
+    big[:n, :n] = model.A
+    big[:n, n] = model.B[:, 0]
+    e = expm(big * h)
+    ad, bd = e[:n, :n], e[:n, n]
+    a = 1.0 - math.exp(-h / tf_nd)
+    d = int(delay_steps)
+    size = n + 1 + d
+    phi = np.zeros((size, size))
+    # The law (as implemented) uses the filter state z_k and the sample F_k; the filter
+    # update uses the previous sample: z_{k+1} = z_k + a (F_k - z_k).
+    phi[n, :n] = a * cf
+    phi[n, n] = 1.0 - a
+    u_row = np.zeros(size)
+    u_row[:n] = kx
+    u_row[n] = kz
+    phi[:n, :n] = ad
+    if d == 0:
+        phi[:n, :] += np.outer(bd, u_row)
+    else:
+        phi[:n, n + d] = bd
+        phi[n + 1, :] = u_row
+        for i in range(1, d):
+            phi[n + 1 + i, n + i] = 1.0
+    return phi
+
+
+def discrete_decay_rate(model, gains, period, delay_steps=1, shear_output='root_shear'):
+    """Return the slowest decay rate -ln(max |mu|) / period of the sampled loop [1/s]."""
+    mu = np.abs(np.linalg.eigvals(discrete_loop(model, gains, period, delay_steps,
+                                                shear_output))).max()
+    return float(-math.log(mu) / period) if mu > 0 else math.inf
+
+
+def design_shear_gains(model, base=None, use_rate=True, min_gain_margin=2.0,
+                       period=0.001, delay_steps=3, rate_filter=0.005, starts=None):
+    """
+    Choose k_f (and k_r) that maximise the closed-loop decay rate with margins.
+
+    The objective is the slowest decay rate of the continuous loop; a candidate is
+    rejected unless the loop stays stable at min_gain_margin times its shear gains and,
+    sampled at the control period with delay_steps periods of delay, at the nominal gains.
+
+    Parameters
+    ----------
+    model : ShaftBeamModel
+        The model (its input mode decides the law).
+    base : ShearGains, optional
+        PD part (torque mode) and rate filter; defaults to no PD.
+    use_rate : bool
+        Also use the rate term k_r.
+    min_gain_margin : float
+        Required factor on (k_f, k_r) still stable [-].
+    period : float
+        Control period [s].
+    delay_steps : int
+        Delay (whole periods) the design must tolerate.
+    rate_filter : float
+        T_f of the rate filter [s] (when base is None).
+    starts : list of tuple, optional
+        Nondimensional starting points (k_f, k_r) for the search.
+
+    Returns
+    -------
+    ShearGains
+        The gains (SI).
+
+    """
+    if base is None:
+        base = ShearGains(rate_filter=rate_filter)
+    mode = model.input_mode
+    p = model.params
+    om = p.omega_ref
+    force = model.output_scales()[_IDX['root_shear']]
+    torque = 1.0 if mode == 'position' else p.inertia_ref * om * om
+
+    def to_si(xnd):
+        kf = xnd[0] * torque / force
+        kr = (xnd[1] if use_rate else 0.0) * torque / (force * om)
+        return replace(base, k_f=kf, k_r=kr)
+
+    def cost(xnd):
+        g = to_si(xnd)
+        r = decay_rate(model, g)
+        if r <= 0.0:
+            return 1e3 - r
+        if decay_rate(model, g.scaled(min_gain_margin)) <= 0.0:
+            return 1e2
+        if period and discrete_decay_rate(model, g, period, delay_steps) <= 0.0:
+            return 1e2
+        return -r / om
+
+    if starts is None:
+        vals = (-10.0, -3.0, -1.0, -0.3, 0.3, 1.0, 3.0)
+        rates = (-10.0, -1.0, 0.0, 1.0, 10.0) if use_rate else (0.0,)
+        starts = [(a, b) for a in vals for b in rates]
+    best = None
+    for x0 in starts:
+        if cost(x0) >= 1e2:
+            continue
+        res = minimize(cost, np.asarray(x0, dtype=float), method='Nelder-Mead',
+                       options={'xatol': 1e-4, 'fatol': 1e-7, 'maxiter': 600})
+        if best is None or res.fun < best.fun:
+            best = res
+    if best is None or best.fun >= 0.0:
+        raise ValueError('no stabilising shear gain found from the given starts')
+    return to_si(best.x)
+
+
+def summary(model, gains, period=0.001, delays=(0, 1, 2, 3, 5)):
+    """
+    Collect the numbers that characterise a loop (for docs and logs).
+
+    Parameters
+    ----------
+    model : ShaftBeamModel
+        The model.
+    gains : ShearGains
+        The gains.
+    period : float
+        Control period [s].
+    delays : sequence of int
+        Delays (whole periods) to evaluate the sampled loop at.
+
+    Returns
+    -------
+    dict
+        gains, eigenvalues [1/s], modes, decay rate [1/s], gain margin [-], decay of the
+        sampled loop per delay [1/s] and the open-loop (zero shear gain) values.
+
+    """
+    open_g = gains.scaled(0.0)
+    gm = gain_margin(model, gains) if gains.k_f or gains.k_r else math.inf
+    return {
+        'gains': {'k_f': gains.k_f, 'k_r': gains.k_r, 'rate_filter': gains.rate_filter,
+                  'k_p': gains.k_p, 'k_d': gains.k_d},
+        'eigenvalues': [complex(e) for e in eigenvalues(model, gains)],
+        'modes': vibration_modes(model, gains),
+        'decay_rate': decay_rate(model, gains),
+        'gain_margin': gm,
+        'sampled_decay_rate': {int(d): discrete_decay_rate(model, gains, period, d)
+                               for d in delays},
+        'open_loop_modes': vibration_modes(model, open_g),
+        'open_loop_decay_rate': decay_rate(model, open_g),
+    }
