@@ -1,0 +1,216 @@
+# Copyright 2026 shaftbeam_ros contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The package's layering, enforced by an AST scan of every module's imports.
+
+(a) Only ``ros/**`` imports rclpy, rosidl or a ``*_msgs`` / ``*_srvs`` / ``*_interfaces``
+package, at module level or inside a function.
+(b) physics < sim < parameters, control < bags < ros < tools: a module imports its own layer
+and lower ones only.  The top-level helpers (``_share``, ``_validate``, ``interface``,
+``progress``, ``__init__``) may be imported by every layer and import no layer themselves.
+A folder that is in no layer is itself a violation, so a new one has to be placed here.
+"""
+
+import ast
+from pathlib import Path
+import textwrap
+
+import pytest
+
+PACKAGE = 'shaftbeam_ros'
+ROOT = Path(__file__).resolve().parents[1] / PACKAGE
+
+#: Rank of each layer (sub-package); equal ranks may not import each other.
+LAYERS = {'physics': 0, 'sim': 1, 'parameters': 2, 'control': 2, 'bags': 3, 'ros': 4,
+          'tools': 5}
+#: Top-level modules every layer may import; they import no layer.
+BASE = {'__init__', '_share', '_validate', 'interface', 'progress'}
+#: The only layer that may talk ROS.
+ROS_LAYER = 'ros'
+ROS_PREFIXES = ('rclpy', 'rosidl')
+ROS_SUFFIXES = ('_msgs', '_srvs', '_interfaces')
+#: Known violations, waiting for part A of the regroup (issue 12) to move zoh_discretize /
+#: IntegrationError out of sim/integrate.py into physics/: (file, text of the violation).
+PART_A_PENDING = (
+    ('shaftbeam_ros/physics/dc_motor.py', 'physics imports the sim layer '
+     '(shaftbeam_ros.sim.integrate)'),
+    ('shaftbeam_ros/physics/stiffening.py', 'physics imports the sim layer '
+     '(shaftbeam_ros.sim.integrate)'),
+)
+
+
+def _module_name(path, root):
+    rel = path.relative_to(root).with_suffix('')
+    parts = list(rel.parts)
+    if parts[-1] == '__init__' and len(parts) > 1:
+        parts = parts[:-1]
+    return '.'.join([root.name] + parts), path.name == '__init__.py'
+
+
+def _imports(tree, module, is_package):
+    """Yield (line, absolute dotted name) of every import in the tree (nested ones too)."""
+    pkg = module.split('.') if is_package else module.split('.')[:-1]
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                yield node.lineno, alias.name
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = pkg[:len(pkg) - (node.level - 1)] if node.level > 1 else list(pkg)
+                prefix = '.'.join(base + ([node.module] if node.module else []))
+            else:
+                prefix = node.module
+            if node.module is None or node.level == 0 and prefix == PACKAGE:
+                # 'from .. import _share': each name may be a module of its own
+                for alias in node.names:
+                    yield node.lineno, f'{prefix}.{alias.name}'
+            else:
+                yield node.lineno, prefix
+
+
+def _layer(dotted):
+    """Return the layer of a module of the package: a LAYERS key, 'base' or None (unknown)."""
+    parts = dotted.split('.')
+    if len(parts) == 1:
+        return 'base'
+    if parts[1] in BASE:
+        return 'base'
+    return parts[1] if parts[1] in LAYERS else None
+
+
+def _is_ros(dotted):
+    top = dotted.split('.')[0]
+    return top.startswith(ROS_PREFIXES) or top.endswith(ROS_SUFFIXES)
+
+
+def violations(root=ROOT):
+    """
+    Scan every module under root; return (modules scanned, list of violation strings).
+
+    Parameters
+    ----------
+    root : pathlib.Path
+        The package folder (its name is the package name).
+
+    Returns
+    -------
+    tuple
+        (number of modules, list of str), each string naming the file, the line and the rule.
+
+    """
+    found = []
+    files = sorted(root.rglob('*.py'))
+    for path in files:
+        module, is_package = _module_name(path, root)
+        where = f'{path.relative_to(root.parent)}'
+        own = _layer(module)
+        if own is None:
+            found.append(f'{where}: folder {module.split(".")[1]!r} is in no layer')
+            continue
+        tree = ast.parse(path.read_text(encoding='utf-8'), filename=str(path))
+        for line, name in _imports(tree, module, is_package):
+            if _is_ros(name) and own != ROS_LAYER:
+                found.append(f'{where}:{line}: imports {name} (only {ROS_LAYER}/ may)')
+            if name.split('.')[0] != root.name:
+                continue
+            target = _layer(name)
+            if target is None:
+                found.append(f'{where}:{line}: imports {name}, which is in no layer')
+            elif own == 'base' and target != 'base':
+                found.append(f'{where}:{line}: base module imports the {target} layer '
+                             f'({name})')
+            elif target != 'base' and own != target and LAYERS[target] >= LAYERS[own]:
+                found.append(f'{where}:{line}: {own} imports the {target} layer ({name}); '
+                             'a layer imports only lower ones')
+    return len(files), found
+
+
+def _pending(violation):
+    return any(violation.startswith(f + ':') and text in violation
+               for f, text in PART_A_PENDING)
+
+
+def test_every_module_respects_the_layering():
+    n, found = violations()
+    print(f'modules scanned: {n}, violations: {len(found)}')
+    assert n >= 40, f'scanned only {n} modules under {ROOT}: the scan lost the package'
+    other = [f for f in found if not _pending(f)]
+    assert not other, 'layering violations:\n' + '\n'.join(other)
+
+
+@pytest.mark.xfail(strict=True, reason='part A of issue 12 moves zoh_discretize out of '
+                   'sim/integrate.py; when it has, this passes: delete PART_A_PENDING')
+def test_part_a_physics_no_longer_imports_sim_integrate():
+    _, found = violations()
+    assert not [f for f in found if _pending(f)]
+
+
+def _plant(tmp_path, files):
+    root = tmp_path / PACKAGE
+    for rel, text in files.items():
+        p = root / rel
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text(textwrap.dedent(text), encoding='utf-8')
+    return root
+
+
+def test_scanner_flags_planted_bad_modules(tmp_path):
+    root = _plant(tmp_path, {
+        '__init__.py': '',
+        '_validate.py': 'from .physics import params\n',
+        'physics/__init__.py': '',
+        'physics/params.py': 'import math\n',
+        'physics/bad.py': '''\
+            from . import params
+            from .. import _validate
+
+
+            def f():
+                import rclpy
+                from std_msgs.msg import Float64
+                from ..sim.core import ModelCore
+                return rclpy, Float64, ModelCore
+            ''',
+        'sim/__init__.py': '',
+        'sim/core.py': 'from shaftbeam_ros.physics import params\n',
+        'control/__init__.py': '',
+        'control/laws.py': 'from ..parameters import schema\nimport rosidl_runtime_py\n',
+        'parameters/__init__.py': '',
+        'parameters/schema.py': 'from ..control import laws\n',
+        'ros/__init__.py': '',
+        'ros/node.py': 'import rclpy\nfrom ..tools import plot_bag\nfrom ..sim import core\n',
+        'tools/__init__.py': '',
+        'tools/plot_bag.py': 'from ..ros import node\nfrom example_interfaces.srv import X\n',
+        'extras/thing.py': '',
+    })
+    n, found = violations(root)
+    text = '\n'.join(found)
+    print(text)
+    assert n == 16
+    expected = [
+        'shaftbeam_ros/_validate.py:1: base module imports the physics layer',
+        'shaftbeam_ros/physics/bad.py:6: imports rclpy',
+        'shaftbeam_ros/physics/bad.py:7: imports std_msgs.msg',
+        'shaftbeam_ros/physics/bad.py:8: physics imports the sim layer',
+        'shaftbeam_ros/control/laws.py:1: control imports the parameters layer',
+        'shaftbeam_ros/control/laws.py:2: imports rosidl_runtime_py',
+        'shaftbeam_ros/parameters/schema.py:1: parameters imports the control layer',
+        'shaftbeam_ros/ros/node.py:2: ros imports the tools layer',
+        'shaftbeam_ros/tools/plot_bag.py:2: imports example_interfaces.srv',
+        "shaftbeam_ros/extras/thing.py: folder 'extras' is in no layer",
+    ]
+    for e in expected:
+        assert any(f.startswith(e) for f in found), f'not flagged: {e}'
+    assert len(found) == len(expected), text
