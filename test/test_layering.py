@@ -172,7 +172,7 @@ def test_scanner_flags_planted_bad_modules(tmp_path):
         '_validate.py': 'from .physics import params\n',
         'physics/__init__.py': '',
         'physics/params.py': 'import math\n',
-        'physics/bad.py': '''\
+        'physics/bad.py': """\
             from . import params
             from .. import _validate
 
@@ -182,7 +182,7 @@ def test_scanner_flags_planted_bad_modules(tmp_path):
                 from std_msgs.msg import Float64
                 from ..sim.core import ModelCore
                 return rclpy, Float64, ModelCore
-            ''',
+            """,
         'sim/__init__.py': '',
         'sim/core.py': 'from shaftbeam_ros.physics import params\n',
         'control/__init__.py': '',
