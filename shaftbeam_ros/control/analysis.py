@@ -137,7 +137,24 @@ def eigenvalues(model, gains, shear_output='root_shear'):
 
 
 def decay_rate(model, gains, shear_output='root_shear'):
-    """Return the slowest decay rate -max Re(lambda) of the closed loop [1/s]."""
+    """
+    Return the slowest decay rate -max Re(lambda) of the closed loop [1/s].
+
+    Parameters
+    ----------
+    model : ShaftBeamModel
+        Model of the rig (its input mode: position or torque).
+    gains : ShearGains
+        Gains of the law (SI).
+    shear_output : str
+        Output fed back: 'root_shear' (the strain gauge) or another OUTPUT_NAMES row.
+
+    Returns
+    -------
+    float
+        Decay rate [1/s]; < 0 for an unstable loop.
+
+    """
     return float(-eigenvalues(model, gains, shear_output).real.max())
 
 
@@ -268,7 +285,28 @@ def discrete_loop(model, gains, period, delay_steps=1, shear_output='root_shear'
 
 
 def discrete_decay_rate(model, gains, period, delay_steps=1, shear_output='root_shear'):
-    """Return the slowest decay rate -ln(max |mu|) / period of the sampled loop [1/s]."""
+    """
+    Return the slowest decay rate -ln(max |mu|) / period of the sampled loop [1/s].
+
+    Parameters
+    ----------
+    model : ShaftBeamModel
+        Model of the rig (its input mode: position or torque).
+    gains : ShearGains
+        Gains of the law (SI).
+    period : float
+        Control period [s].
+    delay_steps : int
+        Transport delay in whole control periods.
+    shear_output : str
+        Output fed back: 'root_shear' (the strain gauge) or another OUTPUT_NAMES row.
+
+    Returns
+    -------
+    float
+        Decay rate [1/s]; < 0 for an unstable loop, inf if every mu is 0.
+
+    """
     mu = np.abs(np.linalg.eigvals(discrete_loop(model, gains, period, delay_steps,
                                                 shear_output))).max()
     return float(-math.log(mu) / period) if mu > 0 else math.inf

@@ -72,7 +72,20 @@ class ShearGains:
         object.__setattr__(self, 'rate_filter', tf)
 
     def scaled(self, g):
-        """Return a copy with the shear gains k_f, k_r multiplied by g."""
+        """
+        Return a copy with the shear gains k_f, k_r multiplied by g.
+
+        Parameters
+        ----------
+        g : float
+            Factor on k_f and k_r [-].
+
+        Returns
+        -------
+        ShearGains
+            The scaled copy (k_p, k_d, rate_filter unchanged).
+
+        """
         return replace(self, k_f=self.k_f * g, k_r=self.k_r * g)
 
 

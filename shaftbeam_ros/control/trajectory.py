@@ -96,7 +96,21 @@ class Segment:
 
     @classmethod
     def from_dict(cls, seg):
-        """Validate a mapping (from YAML) and build the segment."""
+        """
+        Validate a mapping (from YAML) and build the segment.
+
+        Parameters
+        ----------
+        seg : dict
+            The segment's fields: type, at [s], duration [s], to, times [s], values,
+            amplitude, frequency [Hz].
+
+        Returns
+        -------
+        Segment
+            Validated (ValueError naming the field otherwise).
+
+        """
         if not isinstance(seg, dict):
             raise ValueError(f'a segment must be a mapping, got {seg!r}')
         kind = seg.get('type')
@@ -135,7 +149,7 @@ class Segment:
         t : float
             Time [s].
         v0 : float
-            Value in force when the segment starts.
+            Value in force when the segment starts [unit of the target: rad, N m or V].
 
         Returns
         -------
@@ -194,12 +208,42 @@ class Trajectory:
 
     @classmethod
     def step(cls, value, at=0.0, initial=0.0):
-        """Return a single step to ``value`` at ``at`` [s] (the paper's input)."""
+        """
+        Return a single step to ``value`` at ``at`` [s] (the paper's input).
+
+        Parameters
+        ----------
+        value : float
+            Value after the step [unit of the target: rad, N m or V].
+        at : float
+            Time of the step [s].
+        initial : float
+            Value before the step [unit of the target: rad, N m or V].
+
+        Returns
+        -------
+        Trajectory
+            The one-step trajectory.
+
+        """
         return cls(initial, [Segment('step', float(at), to=float(value))])
 
     @classmethod
     def from_mapping(cls, data):
-        """Build from a mapping {'initial': .., 'segments': [..]} (or a bare list)."""
+        """
+        Build from a mapping {'initial': .., 'segments': [..]} (or a bare list).
+
+        Parameters
+        ----------
+        data : dict or list or None
+            The mapping, a bare list of segments, or None (hold 0).
+
+        Returns
+        -------
+        Trajectory
+            Validated (ValueError naming the field otherwise).
+
+        """
         if data is None:
             return cls()
         if isinstance(data, list):
@@ -216,7 +260,20 @@ class Trajectory:
 
     @classmethod
     def from_yaml(cls, text):
-        """Parse YAML text (yaml.safe_load: plain data, no tags) into a trajectory."""
+        """
+        Parse YAML text (yaml.safe_load: plain data, no tags) into a trajectory.
+
+        Parameters
+        ----------
+        text : str
+            The YAML document.
+
+        Returns
+        -------
+        Trajectory
+            Validated (ValueError on any problem).
+
+        """
         try:
             data = yaml.safe_load(text)
         except yaml.YAMLError as exc:
@@ -226,7 +283,20 @@ class Trajectory:
 
     @classmethod
     def from_file(cls, path):
-        """Read a YAML file into a trajectory (ValueError naming the file on any problem)."""
+        """
+        Read a YAML file into a trajectory (ValueError naming the file on any problem).
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The YAML file.
+
+        Returns
+        -------
+        Trajectory
+            Validated.
+
+        """
         try:
             with open(path, encoding='utf-8') as f:
                 text = f.read()
@@ -286,7 +356,15 @@ class Trajectory:
         return self.evaluate(t)[0]
 
     def as_mapping(self):
-        """Return a plain mapping that :meth:`from_mapping` reads back."""
+        """
+        Return a plain mapping that :meth:`from_mapping` reads back.
+
+        Returns
+        -------
+        dict
+            {'initial': value, 'segments': [{...}, ...]}.
+
+        """
         out = []
         for s in self.segments:
             d = {'type': s.kind, 'at': s.at}

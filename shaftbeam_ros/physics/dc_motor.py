@@ -144,7 +144,20 @@ class DCMotorParams:
         return self.torque_per_volt * self.back_emf_gain + self.B_eq
 
     def stall_torque(self, volts):
-        """Return the load torque at zero speed, eta_g K_g eta_m k_t V / R_m [N m]."""
+        """
+        Return the load torque at zero speed, eta_g K_g eta_m k_t V / R_m [N m].
+
+        Parameters
+        ----------
+        volts : float
+            Armature voltage [V].
+
+        Returns
+        -------
+        float
+            Stall torque at the load shaft [N m].
+
+        """
         return self.torque_per_volt * volts
 
     def no_load_speed(self, volts):
@@ -153,15 +166,54 @@ class DCMotorParams:
 
         g_V V / (g_V K_g k_m + B_eq); with B_eq = 0 it is V / (K_g k_m), independent of
         the efficiencies (they scale the torque, not the back-EMF).
+
+        Parameters
+        ----------
+        volts : float
+            Armature voltage [V].
+
+        Returns
+        -------
+        float
+            Load speed [rad/s].
+
         """
         return self.torque_per_volt * volts / self.speed_damping
 
     def current(self, volts, omega_l):
-        """Return the armature current with L_m neglected, (V - K_g k_m omega_l) / R_m [A]."""
+        """
+        Return the armature current with L_m neglected, (V - K_g k_m omega_l) / R_m [A].
+
+        Parameters
+        ----------
+        volts : float
+            Armature voltage [V].
+        omega_l : float
+            Load-shaft speed [rad/s].
+
+        Returns
+        -------
+        float
+            Current [A].
+
+        """
         return (volts - self.back_emf_gain * omega_l) / self.R_m
 
     def mechanical_time_constant(self, inertia):
-        """Return J / (g_V K_g k_m + B_eq) [s] of a rigid load of inertia J [kg m^2]."""
+        """
+        Return J / (g_V K_g k_m + B_eq) [s] of a rigid load of inertia J [kg m^2].
+
+        Parameters
+        ----------
+        inertia : float
+            Load inertia J at the load shaft [kg m^2].
+
+        Returns
+        -------
+        float
+            Time constant [s].
+
+        """
         return inertia / self.speed_damping
 
     @classmethod
@@ -192,7 +244,15 @@ class DCMotorParams:
         return cls(**kw)
 
     def as_parameters(self):
-        """Return the node-parameter dict of these values (inverse of from_parameters)."""
+        """
+        Return the node-parameter dict of these values (inverse of from_parameters).
+
+        Returns
+        -------
+        dict
+            {node parameter name: float} (SI, the units of the fields).
+
+        """
         inv = {v: k for k, v in PARAMETER_KEYS.items()}
         return {inv[f.name]: float(getattr(self, f.name)) for f in fields(self)}
 
@@ -272,22 +332,80 @@ class VoltageModel:
         return self.A.shape[0]
 
     def initial_state(self, x_mech=None, current=0.0):
-        """Return a state from a mechanical state (default rest) and a current [A]."""
+        """
+        Return a state from a mechanical state (default rest) and a current [A].
+
+        Parameters
+        ----------
+        x_mech : array_like, optional
+            Mechanical state (nondimensional); None = rest.
+        current : float
+            Armature current [A] (used when L_m > 0).
+
+        Returns
+        -------
+        numpy.ndarray
+            The state (n_states,).
+
+        """
         x = np.zeros(self.n_mech) if x_mech is None else np.asarray(x_mech, dtype=float)
         return np.append(x, float(current)) if self.inductive else x.copy()
 
     def load_speed(self, x):
-        """Return the motor (load-shaft) speed theta_m' times Omega [rad/s]."""
+        """
+        Return the motor (load-shaft) speed theta_m' times Omega [rad/s].
+
+        Parameters
+        ----------
+        x : array_like
+            State: the mechanical state (nondimensional), then the current [A] when L_m > 0.
+
+        Returns
+        -------
+        float
+            Load speed [rad/s].
+
+        """
         return float(x[self.speed_index]) * self.omega_ref
 
     def current(self, x, volts):
-        """Return the armature current [A]: the state, or (V - K_g k_m omega) / R_m."""
+        """
+        Return the armature current [A]: the state, or (V - K_g k_m omega) / R_m.
+
+        Parameters
+        ----------
+        x : array_like
+            State: the mechanical state (nondimensional), then the current [A] when L_m > 0.
+        volts : float
+            Armature voltage [V].
+
+        Returns
+        -------
+        float
+            Current [A].
+
+        """
         if self.inductive:
             return float(x[self.n_mech])
         return self.motor.current(volts, self.load_speed(x))
 
     def load_torque(self, x, volts):
-        """Net torque on the motor row, eta_g K_g eta_m k_t i - B_eq omega [N m]."""
+        """
+        Return the net torque on the motor row, eta_g K_g eta_m k_t i - B_eq omega [N m].
+
+        Parameters
+        ----------
+        x : array_like
+            State: the mechanical state (nondimensional), then the current [A] when L_m > 0.
+        volts : float
+            Armature voltage [V].
+
+        Returns
+        -------
+        float
+            Torque [N m].
+
+        """
         m = self.motor
         return m.torque_per_amp * self.current(x, volts) - m.B_eq * self.load_speed(x)
 
@@ -347,7 +465,7 @@ class MotorStepper:
         Parameters
         ----------
         x : numpy.ndarray
-            State (see VoltageModel).
+            State (see VoltageModel): nondimensional, then the current [A].
         volts : float
             Commanded voltage [V].
 

@@ -416,7 +416,7 @@ class MultiModeModel(LinearOutputs):
         Parameters
         ----------
         x : array_like
-            State(s), shape (n_states,) or (N, n_states).
+            State(s), nondimensional, shape (n_states,) or (N, n_states).
 
         Returns
         -------
@@ -452,7 +452,7 @@ class MultiModeModel(LinearOutputs):
         q_b : float
             Beam tip deflection over l_b [-].
         theta_m_dot, q_s_dot, q_b_dot : float
-            Their rates per tau.
+            Their rates, nondimensional (per tau) per tau.
 
         Returns
         -------
@@ -483,7 +483,7 @@ class MultiModeModel(LinearOutputs):
         Parameters
         ----------
         x : array_like
-            State(s), shape (n_states,) or (N, n_states).
+            State(s), nondimensional, shape (n_states,) or (N, n_states).
         zeta : array_like
             Positions z / l_s in [0, 1] [-].
 
@@ -510,7 +510,7 @@ class MultiModeModel(LinearOutputs):
         Parameters
         ----------
         x : array_like
-            State(s), shape (n_states,) or (N, n_states).
+            State(s), nondimensional, shape (n_states,) or (N, n_states).
         xi : array_like
             Positions x / l_b in [0, 1] [-].
 
@@ -557,7 +557,7 @@ class MultiModeModel(LinearOutputs):
         Parameters
         ----------
         x : float or array_like
-            A state vector (n_states,), or a scalar tip deflection over l_b, taken as the
+            A state vector (n_states,), or a scalar tip deflection over l_b [-], taken as the
             first beam mode (as ShaftBeamModel.beam_shape does).
         n : int
             Number of points, >= 2.

@@ -92,7 +92,7 @@ class LinearOutputs:
         Parameters
         ----------
         x : numpy.ndarray
-            States, shape (N, n_states).
+            States, nondimensional, shape (N, n_states).
         acc : numpy.ndarray
             Accelerations of the coordinates, shape (N, n_states / 2) [per tau^2].
 
@@ -324,7 +324,7 @@ class ShaftBeamModel(LinearOutputs):
         q_b : float
             Beam tip deflection over l_b [-].
         theta_m_dot, q_s_dot, q_b_dot : float
-            Their rates per tau.
+            Their rates per tau [1/tau].
 
         Returns
         -------
@@ -350,7 +350,7 @@ class ShaftBeamModel(LinearOutputs):
         Parameters
         ----------
         x : array_like
-            State(s), shape (n_states,) or (N, n_states).
+            State(s), nondimensional, shape (n_states,) or (N, n_states).
 
         Returns
         -------

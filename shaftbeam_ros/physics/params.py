@@ -162,11 +162,32 @@ class NondimParams:
         return self.mu_b / self.mu_s
 
     def replace(self, **changes):
-        """Return a validated copy with some fields changed."""
+        """
+        Return a validated copy with some fields changed.
+
+        Parameters
+        ----------
+        **changes : object
+            Field name = new value (the units of the fields).
+
+        Returns
+        -------
+        NondimParams
+            The validated copy.
+
+        """
         return replace(self, **changes)
 
     def as_dict(self):
-        """Return the fields as a plain dict."""
+        """
+        Return the fields as a plain dict.
+
+        Returns
+        -------
+        dict
+            {field name: value} (the units of the fields).
+
+        """
         return asdict(self)
 
     def to_physical(self, l_s=1.0):
@@ -298,7 +319,15 @@ class PhysicalParams:
             beam_length=self.l_b, inertia_ref=jt)
 
     def as_dict(self):
-        """Return the fields as a plain dict."""
+        """
+        Return the fields as a plain dict.
+
+        Returns
+        -------
+        dict
+            {field name: value} (the units of the fields).
+
+        """
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
 

@@ -232,7 +232,7 @@ class Latency:
         Parameters
         ----------
         value : float
-            The sample of this step.
+            The sample of this step [the unit of the signal].
 
         Returns
         -------

@@ -268,7 +268,20 @@ class StiffenedStepper:
         self._k2 = _stiffness_per_rate2(model)
 
     def disk_rate(self, x):
-        """Return theta_d' (per tau) of state x."""
+        """
+        Return theta_d' (per tau) of state x.
+
+        Parameters
+        ----------
+        x : array_like
+            State, nondimensional.
+
+        Returns
+        -------
+        float
+            Disk rate theta_d' [1/tau].
+
+        """
         return float(self._rate @ x)
 
     def step(self, x, u):
@@ -278,7 +291,7 @@ class StiffenedStepper:
         Parameters
         ----------
         x : numpy.ndarray
-            State.
+            State, nondimensional.
         u : float
             Model input (theta_ref [rad] or torque / (J_T Omega^2) [-]).
 
@@ -402,7 +415,7 @@ def spinup_response(beam=None, n_modes=3, variant='stiffened', t_end=20.0, t_eva
     t_eval : array_like, optional
         Output times [s] (default every 0.01 s).
     rtol, atol : float
-        solve_ivp tolerances.
+        solve_ivp tolerances [-] (on the nondimensional state).
     blowup : float
         Stop when |tip deflection| exceeds this [m] (the divergent 'linear' variant).
 
