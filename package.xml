@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>shaftbeam_ros</name>
-  <version>0.1.0</version>
+  <version>0.2.0</version>
   <description>
     Real-time ROS 2 simulator of a servomotor driving an elastic torsional shaft, a disk and an
     elastic Euler-Bernoulli beam clamped radially to the disk, with controllers, rosbag2

@@ -14,4 +14,4 @@
 
 """shaftbeam_ros: real-time simulator of a servo-driven elastic shaft, disk and beam."""
 
-__version__ = '0.1.0'
+__version__ = '0.2.0'
