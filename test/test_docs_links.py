@@ -13,8 +13,10 @@
 # limitations under the License.
 
 """
-Every local link of README.md and docs/*.md resolves: the file exists, and a #fragment names
-a heading of the target (GitHub's anchor rule: lower case, punctuation dropped, spaces to -).
+Every local link of README.md and docs/*.md resolves.
+
+The file exists, and a #fragment names a heading of the target (GitHub's anchor rule: lower
+case, punctuation dropped, spaces to -).
 
 Links inside fenced code blocks and inline code are not links; http(s) / mailto links are
 not checked (no network in tests).
