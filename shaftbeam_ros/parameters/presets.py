@@ -159,6 +159,9 @@ PARAMETERS = (
     _d('command_timeout', 0.5, 's', 0.0, 1.0e6, 'watchdog (sim time): no command for this '
        'long -> position holds its reference, torque / voltage drop to 0; 0 = off',
        group='command'),
+    _b('position_timeout_warn', False, 'position mode: report the watchdog timeout as WARN '
+       "'watchdog tripped' (default: OK 'holding last reference', the normal hold)",
+       ro=False, group='command'),
     _d('position_limit', 2.0 * math.pi, 'rad', 0.0, 1.0e6, 'limit of |theta_ref| '
        '(position mode) and of |theta_m| (torque mode: beyond it the drive is cut, fault '
        'angle_limit)', group='command'),
@@ -222,8 +225,11 @@ PARAMETERS = (
        group='loop'),
     _b('lockstep', False, 'each accepted command advances exactly one control period and '
        'publishes once (no wall clock)', group='loop'),
-    _b('publish_clock', False, 'publish rosgraph_msgs/Clock on clock every control period '
-       '(always on in lockstep and when realtime_factor is not 1)',
+    _b('publish_clock', True, 'publish rosgraph_msgs/Clock (sim time) on clock, at most '
+       'clock_rate_hz (always on in lockstep and when realtime_factor is not 1)',
+       ro=False, group='loop'),
+    _d('clock_rate_hz', 1000.0, 'Hz', 0.1, 1.0e5, 'at most this many clock messages per '
+       'second of sim time, on control periods (>= publish_rate_hz: every period)',
        ro=False, group='loop'),
     _i('max_catchup_steps', 100, '-', 0, 100000000, 'a late loop catches up by at most this '
        'many physics steps; beyond, it counts an overrun, drops the rest and '

@@ -51,7 +51,7 @@ from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import Marker
 
-from . import cdr, node_params
+from . import cdr, node_params, sim_services
 from ..parameters.presets import PresetError
 from ..physics import model_fidelity
 from ..sim.core import beam_shape_matrix, JOINT_NAMES, NS_PER_S, Simulator
@@ -140,6 +140,7 @@ class SimNode(Node):
         self._paused = False
         self._rtf = v['realtime_factor']
         self._publish_clock = v['publish_clock'] or self._lockstep or self._rtf != 1.0
+        self._clock_ns, self._clock_slot = round(NS_PER_S / v['clock_rate_hz']), None
         self._max_catchup = v['max_catchup_steps']
         self._latest = None                       # accepted command waiting for its period
         self._warned_names = set()                # unknown joint names warned about
@@ -178,6 +179,7 @@ class SimNode(Node):
         self.create_service(Trigger, '~/reset', self._on_reset, qos_profile=srv_qos)
         self.create_service(SetBool, '~/pause', self._on_pause, qos_profile=srv_qos)
         self.create_service(Trigger, '~/step', self._on_step, qos_profile=srv_qos)
+        self.simulation_services = sim_services.offer(self, srv_qos)   # where installed
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         # in real time the loop thread runs these after a period's publish, in its slack: an
         # executor timer would take the GIL for 0.1-0.2 ms at any moment, delaying a wake-up
@@ -312,7 +314,9 @@ class SimNode(Node):
         self._wrench_pub.publish(w.pack(sec, nsec, (0.0, vals[11], 0.0), (0.0, 0.0, vals[9])))
         self.publish_counts['joint_states'] += 1
         self.publish_counts['beam_root_wrench'] += 1
-        if self._publish_clock:
+        # at most one clock per clock_rate_hz slot of sim time (a reset starts a new slot)
+        if self._publish_clock and stamp_ns // self._clock_ns != self._clock_slot:
+            self._clock_slot = stamp_ns // self._clock_ns
             self._clock_pub.publish(cdr.pack_clock(sec, nsec))
             self.publish_counts['clock'] += 1
 
@@ -502,6 +506,7 @@ class SimNode(Node):
             self._rtf = values['realtime_factor']
             self._publish_clock = (values['publish_clock'] or self._lockstep
                                    or self._rtf != 1.0)
+            self._clock_ns = round(NS_PER_S / values['clock_rate_hz'])
             self._max_catchup = values['max_catchup_steps']
             self._resync = True
             self.values = values
@@ -675,13 +680,15 @@ class SimNode(Node):
                               hardware_id='shaftbeam_ros simulated rig')
         if fault:
             st.level, st.message = DiagnosticStatus.ERROR, f'fault: {fault}'
-        elif wd == 'tripped':
+        elif wd == 'tripped' or (wd == 'holding' and self.values['position_timeout_warn']):
             st.level, st.message = DiagnosticStatus.WARN, 'watchdog tripped: no command'
         elif self.loop_counts['overruns']:
             st.level, st.message = DiagnosticStatus.WARN, 'loop overruns'
         else:
             st.level, st.message = DiagnosticStatus.OK, 'running' if not self._paused else \
                 'paused'
+            if wd == 'holding':             # position mode: holding is the normal state
+                st.message += ', holding last reference'
         st.values = [KeyValue(key=k, value=val) for k, val in kv.items()]
         arr = DiagnosticArray(status=[st])
         arr.header.stamp = _stamp(t_ns)

@@ -626,12 +626,21 @@ class Simulator:
 
     @property
     def watchdog_state(self):
-        """Watchdog: 'waiting' (no command yet), 'ok', 'tripped', or 'off' (timeout 0)."""
-        if self.core.config.command_timeout == 0.0:
+        """
+        Watchdog: 'waiting' (no command yet), 'ok', 'tripped', 'holding' or 'off'.
+
+        'holding': timed out in position mode, where the last reference is held (the normal
+        hold, not a fault); 'tripped': timed out in torque / voltage mode (drive at 0);
+        'off': timeout 0.
+        """
+        c = self.core.config
+        if c.command_timeout == 0.0:
             return 'off'
         if self._last_cmd_step is None:
             return 'waiting'
-        return 'tripped' if self._tripped else 'ok'
+        if not self._tripped:
+            return 'ok'
+        return 'holding' if c.command_mode == 'position' else 'tripped'
 
     def command_age(self):
         """Sim time since the last accepted command [s] (inf before the first)."""
