@@ -31,11 +31,24 @@ back to the last complete record, frees the reserve, writes the failed piece aga
 the freed space, stops accepting messages and sets :attr:`BagWriter.error`; :meth:`close`
 then has room for the index and ``metadata.yaml``.  So the bag holds every message received
 before the disk filled and is closed normally.
+
+What rosbag2's own MCAP writer (Jazzy) puts in, so tools that check it find it: every MCAP
+channel carries ``offered_qos_profiles`` and ``topic_type_hash`` (the type's RIHS01 hash, from
+the type description the ROS message packages ship, :func:`type_hash`); ``ros_distro`` is
+``jazzy`` in metadata.yaml, in the MCAP ``rosbag2`` metadata record and in the sqlite3
+``schema`` table (rosbags writes ``rosbags``).  A topic's channel is written at its first
+message (or at close), so the offered QoS of the real publishers, read from the graph after
+they appeared, can still be set with :meth:`BagWriter.set_offered_qos`.  The log time of a
+message is what the caller passes (receive time by default; the experiment recorder passes
+sim time).
 """
 
 from contextlib import contextmanager
 import errno
+from io import BytesIO
+import json
 import os
+import re
 import signal
 import sqlite3
 import threading
@@ -48,6 +61,9 @@ from rosbags.rosbag2.errors import WriterError
 from rosbags.typesys import get_typestore, Stores
 
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+ROS_DISTRO = 'jazzy'
+_DISTRO_LINE = re.compile(r'^(\s*)ros_distro: rosbags$', re.M)
+_HASHES = {}
 RESERVE_BYTES = 2 * 1024 * 1024        # > one 1 MiB MCAP chunk + its index + the summary
 RESERVE_NAME = '.space_reserve'
 
@@ -60,6 +76,79 @@ def typestore():
     if _TYPESTORE is None:
         _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
     return _TYPESTORE
+
+
+def type_hash(msgtype):
+    """
+    Return the RIHS01 type hash of a message type, as rosbag2 records it.
+
+    Read from the type description the message package ships
+    (``share/<pkg>/msg/<Name>.json``, ``type_hashes``) when it is installed (found through
+    ament_index), else computed by rosbags from its Jazzy type store (the two agree for
+    every type sim_node publishes: test/test_bag_metadata.py).
+
+    Parameters
+    ----------
+    msgtype : str
+        E.g. 'sensor_msgs/msg/JointState'.
+
+    Returns
+    -------
+    str
+        'RIHS01_' + 64 hex digits.
+
+    """
+    if msgtype in _HASHES:
+        return _HASHES[msgtype]
+    h = None
+    pkg, _, name = msgtype.partition('/msg/')
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        path = os.path.join(get_package_share_directory(pkg), 'msg', name + '.json')
+        with open(path, encoding='utf-8') as f:
+            h = next(e['hash_string'] for e in json.load(f)['type_hashes']
+                     if e['type_name'] == msgtype)
+    except (ImportError, LookupError, OSError, ValueError, KeyError, TypeError,
+            StopIteration):
+        h = None
+    if h is None:
+        h = typestore().hash_rihs01(msgtype)
+    _HASHES[msgtype] = h
+    return h
+
+
+def _mcap_channels_with_type_hash(storage):
+    """
+    Make rosbags' MCAP storage write rosbag2's channel metadata (QoS and type hash).
+
+    Replaces the storage's ``add_connection`` (same effect plus the ``topic_type_hash``
+    key; the internals used are checked in test/test_rosbags_internals.py).
+    """
+    from rosbags.rosbag2 import storage_mcap as sm
+
+    def add_connection(connection, offered_qos_profiles):
+        md = BytesIO()
+        for key, value in (('offered_qos_profiles', offered_qos_profiles),
+                           ('topic_type_hash', connection.digest)):
+            sm.write_string(md, key)
+            sm.write_string(md, value)
+        storage.channels.append(sm.Channel(connection.id, connection.msgtype,
+                                           connection.topic,
+                                           connection.ext.serialization_format,
+                                           md.getvalue()))
+        storage.channel_stats[connection.id] = 0
+        sm.write_channel(storage.chunk.bio, storage.channels[-1], storage.schemas)
+    storage.add_connection = add_connection
+    _distro_in_close(storage)
+
+
+def _distro_in_close(storage):
+    """Make the storage's close store ros_distro: jazzy in its copy of the metadata."""
+    close = storage.close
+
+    def close_as_distro(version, metadata):
+        return close(version, _DISTRO_LINE.sub(rf'\1ros_distro: {ROS_DISTRO}', metadata))
+    storage.close = close_as_distro
 
 
 def qos_profile(reliable=True, depth=10, transient_local=False):
@@ -183,6 +272,7 @@ class BagWriter:
         self.storage = storage
         self._writer = Writer(self.path, version=version, storage_plugin=STORAGES[storage])
         self._conns = {}
+        self._topics = {}                   # topic -> [msgtype, offered QoS list]
         self.counts = {}
         self.dropped = {}
         self.last_timestamp = {}
@@ -227,11 +317,15 @@ class BagWriter:
             st.conn.close()
             st.conn = sqlite3.connect(f'file:{st.path}', uri=True, check_same_thread=False)
             st.cursor = st.conn.cursor()
+            st.conn.execute('UPDATE schema SET ros_distro = ?', (ROS_DISTRO,))
+            st.conn.commit()
+            _distro_in_close(st)
         else:
             st.bio.flush()
             offset = st.bio.tell()
             st.bio.close()
             self._file = st.bio = _CommittedFile(os.fspath(st.path), offset)
+            _mcap_channels_with_type_hash(st)
         if self._reserve_bytes > 0:
             self._reserve = os.path.join(self.path, RESERVE_NAME)
             try:
@@ -313,7 +407,8 @@ class BagWriter:
 
     def add_topic(self, topic, msgtype, qos=None):
         """
-        Register a topic (idempotent for the same type).
+        Register a topic (idempotent for the same type); its channel is written at its first
+        message or at close.
 
         Parameters
         ----------
@@ -321,28 +416,70 @@ class BagWriter:
             Absolute topic name.
         msgtype : str
             Standard type name, e.g. 'sensor_msgs/msg/JointState'.
-        qos : rosbags.interfaces.Qos, optional
-            Offered QoS stored for playback (default reliable, volatile, depth 10).
-
-        Returns
-        -------
-        rosbags.interfaces.Connection
-            The connection.
+        qos : rosbags.interfaces.Qos or list of them, optional
+            Offered QoS stored for playback (default reliable, volatile, depth 10); can be
+            replaced by :meth:`set_offered_qos` until the first message.
 
         """
         with self._lock:
-            if topic in self._conns:
-                conn = self._conns[topic]
-                if conn.msgtype != msgtype:
-                    raise ValueError(f'topic {topic} already added with type {conn.msgtype}, '
-                                     f'not {msgtype}')
-                return conn
-            conn = self._writer.add_connection(
-                topic, msgtype, typestore=typestore(),
-                offered_qos_profiles=[qos if qos is not None else qos_profile()])
-            self._conns[topic] = conn
+            if topic in self._topics:
+                if self._topics[topic][0] != msgtype:
+                    raise ValueError(f'topic {topic} already added with type '
+                                     f'{self._topics[topic][0]}, not {msgtype}')
+                return
+            typestore().get_msgdef(msgtype)          # KeyError now for an unknown type
+            self._topics[topic] = [msgtype, self._qos_list(qos)]
             self.counts[topic] = 0
-            return conn
+
+    @staticmethod
+    def _qos_list(qos):
+        if qos is None:
+            return [qos_profile()]
+        return list(qos) if isinstance(qos, (list, tuple)) and not isinstance(qos, Qos) \
+            else [qos]
+
+    def set_offered_qos(self, topic, qos):
+        """
+        Replace a topic's offered QoS (e.g. read from its publishers) before its first message.
+
+        Parameters
+        ----------
+        topic : str
+            A topic added before.
+        qos : rosbags.interfaces.Qos or list of them
+            One profile per publisher, as rosbag2 stores them.
+
+        Returns
+        -------
+        bool
+            False if the topic's channel is written already (the QoS stays as it was).
+
+        """
+        with self._lock:
+            if topic in self._conns or topic not in self._topics:
+                return False
+            profiles = self._qos_list(qos)
+            if not profiles:
+                return False
+            self._topics[topic][1] = profiles
+            return True
+
+    def offered_qos(self, topic):
+        """Return the offered QoS list stored (or to be stored) for a topic."""
+        with self._lock:
+            return list(self._topics[topic][1])
+
+    def _connection(self, topic):
+        """Return the topic's connection, writing its channel now if needed (under lock)."""
+        conn = self._conns.get(topic)
+        if conn is None:
+            msgtype, profiles = self._topics[topic]
+            msgdef, _ = typestore().generate_msgdef(msgtype, ros_version=2)
+            conn = self._writer.add_connection(topic, msgtype, msgdef=msgdef,
+                                               rihs01=type_hash(msgtype),
+                                               offered_qos_profiles=profiles)
+            self._conns[topic] = conn
+        return conn
 
     def write_raw(self, topic, data, timestamp_ns=None):
         """
@@ -365,8 +502,8 @@ class BagWriter:
                 self.dropped[topic] = self.dropped.get(topic, 0) + 1
                 return
             ts = self.now_ns() if timestamp_ns is None else int(timestamp_ns)
-            conn = self._conns[topic]
             try:
+                conn = self._connection(topic)
                 if self._sqlite:
                     self._pending.append((conn, ts, bytes(data)))
                     try:
@@ -395,7 +532,7 @@ class BagWriter:
     def write(self, topic, msg, timestamp_ns=None, msgtype=None):
         """Serialise a rosbags message object (adding the topic if needed) and append it."""
         msgtype = msgtype or msg.__msgtype__
-        if topic not in self._conns:
+        if topic not in self._topics:
             self.add_topic(topic, msgtype)
         self.write_raw(topic, typestore().serialize_cdr(msg, msgtype), timestamp_ns)
 
@@ -429,12 +566,28 @@ class BagWriter:
                     if self._broken:
                         self._writer.abort()
                         raise OSError(errno.ENOSPC, 'a chunk was lost to the full disk')
+                    if self.error is None:
+                        for topic in self._topics:      # topics that got no message
+                            self._connection(topic)
                     self._writer.close()
+                    self._set_distro_in_metadata()
                 except (OSError, sqlite3.Error) as exc:
                     self.error = (self.error + '; ' if self.error else '') + (
                         f'the bag could not be closed ({exc}): its index or metadata.yaml '
                         'is missing')
                     raise
+
+    def _set_distro_in_metadata(self):
+        """Write ros_distro: jazzy into metadata.yaml (rosbags writes 'rosbags')."""
+        meta = os.path.join(self.path, 'metadata.yaml')
+        with open(meta, encoding='utf-8') as f:
+            text = f.read()
+        new = _DISTRO_LINE.sub(rf'\1ros_distro: {ROS_DISTRO}', text)
+        if new != text:
+            tmp = meta + '.tmp'
+            with open(tmp, 'w', encoding='utf-8') as f:
+                f.write(new)
+            os.replace(tmp, meta)
 
     def __enter__(self):
         """Open the bag."""

@@ -66,6 +66,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 import yaml
 
+from . import bag_graph
 from .. import interface
 from ..bags import bag_io
 from ..parameters import scenario as scenario_mod
@@ -169,6 +170,10 @@ class Recorder(Node):
     stamped : iterable of str
         Further topics (relative) cut by stamp (joint_command of a state-triggered
         controller).
+    log_time : {'sim', 'receive'}
+        Bag log time: 'sim' = the sim's topics at their header stamp (sim time), every
+        other message at the newest sim time received (as ``ros2 bag record
+        --use-sim-time``); 'receive' = wall-clock receive time.
     **kwargs
         Passed to :class:`rclpy.node.Node`.
 
@@ -184,9 +189,13 @@ class Recorder(Node):
 
     """
 
-    def __init__(self, writer, reliability=None, cutoff_ns=None, stamped=(), **kwargs):
+    def __init__(self, writer, reliability=None, cutoff_ns=None, stamped=(),
+                 log_time='sim', **kwargs):
         super().__init__('experiment_recorder', **kwargs)
         self.writer = writer
+        self.log_time = log_time
+        self.sim_now_ns = 0                # newest sim time received (joint_states, clock)
+        writer.set_custom_data('log_time', log_time)
         self.received = {}
         self.after_end = {}
         self.stamps = {}
@@ -236,10 +245,15 @@ class Recorder(Node):
         state = topic == '/joint_states'
         command = topic == '/joint_command'
         writer, counts = self.writer, self.writer.counts
+        sim_stamped = topic.lstrip('/') in interface.PUBLISHED     # header stamp = sim time
+        first = [True]
 
         def callback(data):
             self.received[topic] += 1
-            ns = stamp_ns(data) if keep is not None else None
+            ns = stamp_ns(data) if keep is not None or sim_stamped else None
+            if ns is not None and topic in ('/joint_states', '/clock') and \
+                    ns > self.sim_now_ns:
+                self.sim_now_ns = ns
             if state and ns is not None and (self.newest_state_ns is None or
                                              ns > self.newest_state_ns):
                 self.newest_state_ns = ns
@@ -253,11 +267,20 @@ class Recorder(Node):
                     ns > self.cutoff_ns:
                 self.after_end[topic] += 1
                 return
+            if first[0]:            # the publishers exist now: store the QoS they offer
+                first[0] = False
+                writer.set_offered_qos(topic, bag_graph.offered_qos(self, topic))
             n = counts.get(topic, 0)
-            writer.write_raw(topic, data)
+            writer.write_raw(topic, data, self.log_ns(ns if sim_stamped else None))
             if keep is not None and ns is not None and counts.get(topic, 0) > n:
                 keep.append(ns)
         self._subs[topic] = self.create_subscription(cls, topic, callback, qos, raw=True)
+
+    def log_ns(self, stamp=None):
+        """Return the bag log time of a message (None: the writer's receive time)."""
+        if self.log_time != 'sim':
+            return None
+        return stamp if stamp is not None else self.sim_now_ns
 
     def close_commands(self):
         """Record no further joint_command (the sim has stopped; timer-triggered controllers)."""
@@ -396,8 +419,9 @@ def command_stats(states, commands):
 class _Experiment:
     """One run: the recorder, the controller process and the sim, started and stopped."""
 
-    def __init__(self, scn, writer, watchdog, progress):
+    def __init__(self, scn, writer, watchdog, progress, log_time='sim'):
         self.scn = scn
+        self.log_time = log_time
         self.writer = writer
         self.progress = progress
         v = scn.values
@@ -407,6 +431,7 @@ class _Experiment:
         self.period_s = self.spp / self.physics
         self.rtf = float(v['realtime_factor'])
         self.clock = bool(v['publish_clock']) or self.lockstep or self.rtf != 1.0
+        self.clock_ns = round(1e9 / float(v.get('clock_rate_hz', 1000.0)))
         self.duration_ns = round(scn.duration * 1e9)
         # slow real-time runs publish less often than the watchdog: allow 3 periods
         self.watchdog = float(watchdog)
@@ -430,13 +455,15 @@ class _Experiment:
             _PHASE[0] = 'recorder start'
             meta = scn.to_json()
             self.writer.set_custom_data('scenario', meta)
-            self.writer.write_string('/experiment/scenario', meta)
+            self.writer.write_string('/experiment/scenario', meta,
+                                     0 if self.log_time == 'sim' else None)
             rel = {t: scn.values['state_qos_reliability'] for t in STATE_TOPICS}
             if scn.controller != 'none':
                 rel['joint_command'] = scn.controller_qos_reliability
             stamped = ('joint_command',) if (scn.controller != 'none' and
                                              self.trigger == 'state') else ()
-            self.recorder = Recorder(self.writer, rel, self.duration_ns, stamped)
+            self.recorder = Recorder(self.writer, rel, self.duration_ns, stamped,
+                                     self.log_time)
             self.executor = make_executor('single_threaded')
             self.executor.add_node(self.recorder)
             spin = threading.Thread(target=_spin, args=(self.executor, self.errors),
@@ -583,7 +610,8 @@ class _Experiment:
             self._compare()
             text = json.dumps(res, sort_keys=True, default=str)
             writer.set_custom_data('result', text)
-            writer.write_string('/experiment/result', text)
+            writer.write_string('/experiment/result', text,
+                                None if rec is None else rec.log_ns())
         finally:
             try:
                 writer.close()
@@ -702,6 +730,11 @@ class _Experiment:
             for topic in STATE_TOPICS:
                 if topic != 'clock' or self.clock:
                     expected[topic] = n
+            if self.clock and self.clock_ns > self.spp * 1e9 / self.physics:
+                # clock_rate_hz below the control rate: one clock per slot of sim time
+                k0 = 0 if self.lockstep else 1
+                expected['clock'] = len({k * self.spp * 1_000_000_000 // self.physics //
+                                         self.clock_ns for k in range(k0, k0 + n)})
         distinct = {k: len(set(rec.recorded_stamps(k))) for k in expected}
         res['expected'] = expected
         res['expected_to_s'] = t_end / 1e9
@@ -723,7 +756,7 @@ class _Experiment:
 
 
 def run_experiment(scn, bag_path, storage=None, log=print, watchdog=DEFAULT_WATCHDOG,
-                   progress=None):
+                   progress=None, log_time='sim'):
     """
     Run one scenario and record it.
 
@@ -742,6 +775,9 @@ def run_experiment(scn, bag_path, storage=None, log=print, watchdog=DEFAULT_WATC
         least three control periods of a slow real-time run).
     progress : callable, optional
         Receives a progress line about four times a second (None: no progress).
+    log_time : {'sim', 'receive'}
+        Bag log time (see :class:`Recorder`): sim time (default; the bag's timeline is the
+        sim's) or wall-clock receive time.
 
     Returns
     -------
@@ -760,7 +796,7 @@ def run_experiment(scn, bag_path, storage=None, log=print, watchdog=DEFAULT_WATC
         writer = bag_io.BagWriter(bag_path, storage or scn.storage).open()
     except OSError as exc:
         raise ValueError(f'cannot create the bag {bag_path}: {exc.strerror or exc}') from None
-    exp = _Experiment(scn, writer, watchdog, progress)
+    exp = _Experiment(scn, writer, watchdog, progress, log_time)
     exp.run(log)
     return exp.result
 
@@ -856,6 +892,9 @@ def main(args=None):
     ap.add_argument('--watchdog', type=float, default=DEFAULT_WATCHDOG, metavar='S',
                     help='fail the run when no new joint_states arrives for S seconds of '
                     f'wall time (default {DEFAULT_WATCHDOG:g})')
+    ap.add_argument('--log-time', choices=('sim', 'receive'), default='sim',
+                    help='bag log time: sim = the header stamps (sim time; other topics at '
+                    'the newest sim time), receive = wall-clock receive time (default sim)')
     ap.add_argument('--json', action='store_true',
                     help='print the result as one JSON line on stdout (last line)')
     ap.add_argument('--progress', action='store_true',
@@ -894,7 +933,8 @@ def main(args=None):
         if not ns.quiet:
             print(text, flush=True)
     try:
-        result = run_experiment(scn, out, ns.storage, log, ns.watchdog, progress)
+        result = run_experiment(scn, out, ns.storage, log, ns.watchdog, progress,
+                                ns.log_time)
     except ValueError as exc:
         print(f'experiment: error: {exc}', file=sys.stderr)
         return 1
