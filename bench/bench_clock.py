@@ -18,7 +18,8 @@ What /clock costs sim_node: its CPU at 1 kHz with publish_clock on and off.
 Each run starts sim_node (real time, 1 kHz) and a subscriber process to joint_states and
 clock (so the clock has a reader, as under use_sim_time), waits ``--settle`` s, then
 measures the sim process's CPU (utime + stime, /proc) over ``--seconds`` s.  Runs alternate
-clock every period (1 kHz) / clock_rate_hz 100 / off ``--repeat`` times; the medians go to bench/results/clock.json.
+clock every period (1 kHz) / clock_rate_hz 100 / off ``--repeat`` times; the medians go
+to bench/results/clock.json.
 
     python bench/bench_clock.py --domain 86
 """

@@ -51,6 +51,7 @@ import os
 import re
 import signal
 import sqlite3
+import sys
 import threading
 import time
 
@@ -102,19 +103,30 @@ def type_hash(msgtype):
         return _HASHES[msgtype]
     h = None
     pkg, _, name = msgtype.partition('/msg/')
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        path = os.path.join(get_package_share_directory(pkg), 'msg', name + '.json')
-        with open(path, encoding='utf-8') as f:
-            h = next(e['hash_string'] for e in json.load(f)['type_hashes']
-                     if e['type_name'] == msgtype)
-    except (ImportError, LookupError, OSError, ValueError, KeyError, TypeError,
-            StopIteration):
-        h = None
+    for share in _share_dirs(pkg):
+        try:
+            with open(os.path.join(share, 'msg', name + '.json'), encoding='utf-8') as f:
+                h = next(e['hash_string'] for e in json.load(f)['type_hashes']
+                         if e['type_name'] == msgtype)
+            break
+        except (OSError, ValueError, KeyError, TypeError, StopIteration):
+            continue
     if h is None:
         h = typestore().hash_rihs01(msgtype)
     _HASHES[msgtype] = h
     return h
+
+
+def _share_dirs(pkg):
+    """Return the share folders where a ROS package may be: ament index, the prefix's."""
+    out = []
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        out.append(get_package_share_directory(pkg))
+    except (ImportError, LookupError, OSError, ValueError):
+        pass
+    out.append(os.path.join(sys.prefix, 'share', pkg))      # the ROS wheels' data files
+    return out
 
 
 def _mcap_channels_with_type_hash(storage):
@@ -407,8 +419,9 @@ class BagWriter:
 
     def add_topic(self, topic, msgtype, qos=None):
         """
-        Register a topic (idempotent for the same type); its channel is written at its first
-        message or at close.
+        Register a topic (idempotent for the same type).
+
+        Its channel is written at its first message, or at close.
 
         Parameters
         ----------
