@@ -70,7 +70,7 @@ def launch_setup(context):
                          f'got {active!r}')
     extra_files = [cfg['params_file']] if cfg['params_file'] else []
     sim_params = {'preset': cfg['preset'], 'config_file': cfg['config_file'],
-                  'command_mode': 'position', 'publish_clock': use_sim_time}
+                  'command_mode': 'position', 'publish_clock': True}
     # joint_state_broadcaster publishes joint_states: the sim's own go to rig_joint_states
     sim_remaps = [('joint_states', rd.RIG_JOINT_STATES)]
     if use_sim_time:

@@ -37,7 +37,7 @@ ARGS = (
     ('command_mode', 'position', 'position | torque | voltage'),
     ('lockstep', 'false', 'advance one control period per command'),
     ('realtime_factor', '1.0', '1 = wall clock, > 1 faster, 0 = as fast as possible'),
-    ('publish_clock', 'false', 'publish /clock (forced on by use_sim_time)'),
+    ('publish_clock', 'true', 'publish the sim time on clock (forced on by use_sim_time)'),
     ('rviz', 'false', 'start robot_state_publisher and RViz (rviz/shaftbeam.rviz)'),
     # default: the value of rviz (stamps are sim time: RViz needs the sim's clock)
     ('use_sim_time', LaunchConfiguration('rviz'), 'other nodes follow the sim clock; '

@@ -92,14 +92,14 @@ def test_controller_dies_watchdog_engages_and_recovers(ros_domain):
             assert d.status[0].level == DiagnosticStatus.WARN
             assert all(x.effort[0] == 0.0 and _finite(x) for x in later)
         with checks.case(cat, 'position controller SIGKILLed mid-run') as row:
-            d = d_p.wait_for_match(lambda d: diag_values(d)['watchdog'] == 'tripped',
-                                   what='the watchdog tripping')
+            d = d_p.wait_for_match(lambda d: diag_values(d)['watchdog'] == 'holding',
+                                   what='the watchdog holding the reference')
             a = st_p.messages[-1].position[0]
             st_p.wait_for_match(lambda m: m.position[0] > a, what='theta_m still moving')
-            row.outcome = (f"watchdog tripped, reference held at {diag_values(d)['command']} "
-                           'rad, the motor goes on to it')
+            row.outcome = (f"watchdog holding, reference held at {diag_values(d)['command']} "
+                           'rad, the motor goes on to it, level OK (the normal hold)')
             assert diag_values(d)['command'] == '0.3'
-            assert d.status[0].level == DiagnosticStatus.WARN
+            assert d.status[0].level == DiagnosticStatus.OK
         with checks.case(cat, 'a new controller starts after the trip') as row:
             ctl = controllers()
             n = len(st_t)

@@ -139,7 +139,8 @@ def test_sim_launch_nodes_for_each_choice(monkeypatch):
     assert list(nodes) == [('shaftbeam_ros', 'sim_node')]
     sim = nodes[('shaftbeam_ros', 'sim_node')]
     assert sim['parameters'][0]['preset'] == 'paper_fig6'
-    assert sim['parameters'][0]['publish_clock'] is False       # rviz off: no sim time
+    assert sim['parameters'][0]['publish_clock'] is True        # sim time on clock, always
+    assert ('clock', '/clock') not in sim['remappings']         # rviz off: not remapped
     assert sim['ros_arguments'] == ['--log-level', 'info']
 
     _, nodes, _ = _run(declared, setup, rviz='true', namespace='rig1', preset='bench_rig',

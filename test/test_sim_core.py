@@ -188,7 +188,7 @@ def test_watchdog_position_holds_torque_drops():
     assert pos.watchdog_state == 'ok'
     pos.step(1)
     pos.step(1)
-    assert pos.watchdog_state == 'tripped' and pos.command == 0.3 and pos.watchdog_trips == 1
+    assert pos.watchdog_state == 'holding' and pos.command == 0.3 and pos.watchdog_trips == 1
     pos.set_command(0.4)
     assert pos.watchdog_state == 'ok' and pos.command_age() == 0.0
 

@@ -284,7 +284,7 @@ def _ns_of(text):
 def test_two_namespaced_rigs_and_the_watchdog_in_both_modes(ros_domain):
     common = ['-p', 'command_timeout:=0.05', '-p', 'state_qos_depth:=1000', '-p',
               'marker_rate_hz:=0.0', '-p', 'diagnostics_rate_hz:=10.0']
-    rig1 = spawn_node(SIM, ['-r', '__ns:=/rig1', *common])
+    rig1 = spawn_node(SIM, ['-r', '__ns:=/rig1', '-p', 'position_timeout_warn:=true', *common])
     rig2 = spawn_node(SIM, ['-r', '__ns:=/rig2', '-p', 'command_mode:=torque', *common])
     with rig1, rig2, RosClient(ros_domain) as ros:
         s1 = ros.collect(JointState, '/rig1/joint_states')
@@ -308,9 +308,11 @@ def test_two_namespaced_rigs_and_the_watchdog_in_both_modes(ros_domain):
         assert efforts.count(0.01) == 50, efforts[max(0, n - 60):n + 60]
         w2 = d2.wait_for_match(lambda m: _diag_values(m)['watchdog'] == 'tripped')
         assert w2.status[0].level == w2.status[0].WARN
-        # position mode: the reference is held, the motor keeps going to it
-        w1 = d1.wait_for_match(lambda m: _diag_values(m)['watchdog'] == 'tripped')
+        # position mode: the reference is held, the motor keeps going to it (WARN only
+        # because position_timeout_warn is set; the default is OK: test_topic_based_system)
+        w1 = d1.wait_for_match(lambda m: _diag_values(m)['watchdog'] == 'holding')
         assert _diag_values(w1)['command'] == '0.3'
+        assert w1.status[0].level == w1.status[0].WARN
         a = s1.messages[-1].position[0]
         s1.wait_for_match(lambda m: m.position[0] > a > 0.0, what='theta_m still rising')
         _check_joint_states(s1.messages[-50:] + s2.messages[-50:])

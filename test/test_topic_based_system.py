@@ -283,10 +283,11 @@ def test_position_trajectory_moves_then_holds_without_messages(ros_domain):
     # the rig reached the target and stays there with no command for > 2 command_timeout
     for _, pos in held[-50:]:
         assert pos[0] == pytest.approx(TARGET, abs=2e-5)
-    # position mode: the watchdog trips but holds the last reference; no fault
+    # position mode: the timeout holds the last reference, the normal hold: OK, no fault
     assert kv['command_mode'] == 'position' and float(kv['command']) == TARGET
-    assert kv['fault'] == 'none' and kv['watchdog'] == 'tripped'
-    assert status.level == status.WARN and 'watchdog' in status.message
+    assert kv['fault'] == 'none' and kv['watchdog'] == 'holding'
+    assert int(kv['watchdog_trips']) >= 1
+    assert status.level == status.OK and 'holding last reference' in status.message
     assert int(kv['rejected_missing_motor']) == int(kv['rejected_missing_field']) == 0
 
 
