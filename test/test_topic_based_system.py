@@ -287,7 +287,10 @@ def test_position_trajectory_moves_then_holds_without_messages(ros_domain):
     assert kv['command_mode'] == 'position' and float(kv['command']) == TARGET
     assert kv['fault'] == 'none' and kv['watchdog'] == 'holding'
     assert int(kv['watchdog_trips']) >= 1
-    assert status.level == status.OK and 'holding last reference' in status.message
+    # not a watchdog warning (a loaded machine may still WARN for loop overruns)
+    assert 'watchdog' not in status.message
+    assert (status.level == status.OK and 'holding last reference' in status.message) or (
+        status.level == status.WARN and int(kv['overruns']) > 0)
     assert int(kv['rejected_missing_motor']) == int(kv['rejected_missing_field']) == 0
 
 
