@@ -23,12 +23,20 @@ child processes started by the test inherit it.
 
 import itertools
 import os
+import signal
 
 import pytest
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.pop('ROS_STATIC_PEERS', None)
 os.environ.setdefault('RCUTILS_LOGGING_USE_STDOUT', '0')
+
+# A suite started as a background job (nohup, '&', some CI runners) inherits SIGINT ignored,
+# and so would every child it starts: the Ctrl-C tests (demo, bags, experiment, sweep) would
+# send a signal nobody receives.  Restore Python's handler, so children start with SIGINT at
+# its default, as from a terminal.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 # Domain ids 1..100 are safe for Fast DDS port arithmetic; start at a pid-dependent offset
 # so two test runs on one machine are unlikely to share a domain.  Test runs that must never
