@@ -32,7 +32,7 @@ import time
 from common import BENCH_DIR, summary  # noqa: I100  (bench-local module, sets sys.path)
 import numpy as np
 from shaftbeam_ros.parameters import presets
-from shaftbeam_ros.sim.core import Simulator
+from shaftbeam_ros.sim.simulator import Simulator
 
 PRESETS = ('paper_fig6', 'bench_rig', 'srv02_flexible_link')
 

@@ -244,8 +244,10 @@ def child_proto(a):
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rclpy.signals import SignalHandlerOptions
     from sensor_msgs.msg import JointState
+    from shaftbeam_ros.interface import JOINT_NAMES
     from shaftbeam_ros.physics.params import paper_params
-    from shaftbeam_ros.sim.core import JOINT_NAMES, NS_PER_S, SimConfig, Simulator
+    from shaftbeam_ros.sim.config import SimConfig
+    from shaftbeam_ros.sim.simulator import NS_PER_S, Simulator
     stop = threading.Event()
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     install_sigint_stop(stop)
@@ -441,8 +443,10 @@ def child_micro(a):
     from geometry_msgs.msg import WrenchStamped
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
+    from shaftbeam_ros.interface import JOINT_NAMES
     from shaftbeam_ros.physics.params import paper_params
-    from shaftbeam_ros.sim.core import JOINT_NAMES, SimConfig, Simulator
+    from shaftbeam_ros.sim.config import SimConfig
+    from shaftbeam_ros.sim.simulator import Simulator
     rclpy.init()
     node = rclpy.create_node('bench_micro')
     qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,

@@ -33,7 +33,8 @@ import time
 
 from common import CpuMeter, emit, period_stats, summary  # noqa: I100  (sets sys.path)
 from shaftbeam_ros.physics.params import paper_params
-from shaftbeam_ros.sim.core import SimConfig, Simulator
+from shaftbeam_ros.sim.config import SimConfig
+from shaftbeam_ros.sim.simulator import Simulator
 
 _PR_SET_TIMERSLACK = 29
 

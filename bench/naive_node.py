@@ -38,8 +38,10 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
+from shaftbeam_ros.interface import JOINT_NAMES
 from shaftbeam_ros.physics.params import paper_params
-from shaftbeam_ros.sim.core import JOINT_NAMES, NS_PER_S, SimConfig, Simulator
+from shaftbeam_ros.sim.config import SimConfig
+from shaftbeam_ros.sim.simulator import NS_PER_S, Simulator
 
 
 class NaiveSim(Node):

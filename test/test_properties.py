@@ -55,8 +55,8 @@ from shaftbeam_ros.interface import CONTROLLER_MODULES
 from shaftbeam_ros.parameters import presets, scenario
 from shaftbeam_ros.physics.paper_model import ShaftBeamModel
 from shaftbeam_ros.physics.params import beam_inertia_fraction, NondimParams, ServoParams
-from shaftbeam_ros.sim.core import Simulator
 from shaftbeam_ros.sim.integrate import ZohStepper
+from shaftbeam_ros.sim.simulator import Simulator
 import yaml
 
 pytest_plugins = ['fault_report']

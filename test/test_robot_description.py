@@ -29,8 +29,8 @@ import numpy as np
 import pytest
 from ros_helpers import REPO, RosClient, spawn_node, stamp_ns
 from sensor_msgs.msg import JointState
+from shaftbeam_ros.interface import JOINT_NAMES
 from shaftbeam_ros.parameters import presets, robot_description as rd
-from shaftbeam_ros.sim.core import JOINT_NAMES
 from std_msgs.msg import Float64
 from urdf_parser_py.urdf import URDF
 from visualization_msgs.msg import Marker

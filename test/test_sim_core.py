@@ -19,12 +19,14 @@ import math
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+from shaftbeam_ros.interface import JOINT_NAMES
 from shaftbeam_ros.physics import modal
 from shaftbeam_ros.physics.paper_model import OUTPUT_NAMES, ShaftBeamModel
 from shaftbeam_ros.physics.params import NondimParams, ServoParams
-from shaftbeam_ros.sim.core import (beam_shape_matrix, build_model, JOINT_NAMES, OUTPUT_ROWS,
-                                    SimConfig, Simulator)
+from shaftbeam_ros.sim.config import SimConfig
+from shaftbeam_ros.sim.core import beam_shape_matrix, build_model, OUTPUT_ROWS
 from shaftbeam_ros.sim.integrate import simulate
+from shaftbeam_ros.sim.simulator import Simulator
 
 # The paper's K = 1, mu_b = mu_s = 0.1 case with SI scales (a 0.5 m aluminium strip).
 OMEGA, LB, JT = 11.66613755413928, 0.5, 0.16875

@@ -37,8 +37,10 @@ from shaftbeam_ros.physics.dc_motor import DCMotorParams, MotorStepper, srv02_mo
 from shaftbeam_ros.physics.paper_model import ShaftBeamModel
 from shaftbeam_ros.physics.params import NondimParams, ServoParams
 from shaftbeam_ros.physics.stiffening import stiffened_beam_stiffness, StiffenedStepper
-from shaftbeam_ros.sim.core import OUTPUT_ROWS, SimConfig, Simulator
+from shaftbeam_ros.sim.config import SimConfig
+from shaftbeam_ros.sim.core import OUTPUT_ROWS
 from shaftbeam_ros.sim.integrate import ZohStepper
+from shaftbeam_ros.sim.simulator import Simulator
 from std_msgs.msg import Float64
 
 REPO = Path(__file__).resolve().parent.parent

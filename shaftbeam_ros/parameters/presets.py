@@ -47,8 +47,9 @@ import yaml
 from .. import _share
 from ..physics.dc_motor import DCMotorParams, PARAMETER_KEYS as MOTOR_KEYS
 from ..physics.params import NondimParams, PhysicalParams, SHAFT_END_INERTIA
-from ..sim.core import (COMMAND_MODES, ENCODER_MODES, LIMIT_POLICIES, ModelCore, ROOT_LOAD_MODELS,
-                        SimConfig)
+from ..sim.config import (COMMAND_MODES, ENCODER_MODES, LIMIT_POLICIES, ROOT_LOAD_MODELS,
+                          SimConfig)
+from ..sim.core import ModelCore
 
 PACKAGE = 'shaftbeam_ros'
 DEFAULT_PRESET = 'paper_fig6'

@@ -98,7 +98,7 @@ class Scenario:
 
     @property
     def config(self):
-        """Return the simulator configuration (shaftbeam_ros.sim.core.SimConfig)."""
+        """Return the simulator configuration (shaftbeam_ros.sim.config.SimConfig)."""
         return presets.sim_config(self.values)
 
     @property

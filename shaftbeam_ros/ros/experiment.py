@@ -338,7 +338,7 @@ def periods_up_to(t_ns, physics_rate_hz, steps_per_period):
     Count the control periods k >= 1 whose sim_node stamp is <= t_ns.
 
     sim_node stamps period k with ``k * steps_per_period * 1e9 // physics_rate_hz`` [ns]
-    (:attr:`shaftbeam_ros.sim.core.Simulator.sim_time_ns`); this inverts that exactly.
+    (:attr:`shaftbeam_ros.sim.simulator.Simulator.sim_time_ns`); this inverts that exactly.
 
     Parameters
     ----------

@@ -107,7 +107,7 @@ def declare_all(node):
     -------
     tuple
         (values, path, config, ignored): {name: value} of every parameter, the preset file
-        used, the :class:`~shaftbeam_ros.sim.core.SimConfig`, and the sorted names of
+        used, the :class:`~shaftbeam_ros.sim.config.SimConfig`, and the sorted names of
         overrides that are not sim_node parameters (ignored).
 
     Raises

@@ -15,7 +15,7 @@
 """
 sim_node: the servo rig on the ROS graph (``ros2 run shaftbeam_ros sim_node``).
 
-A thin node around :class:`~shaftbeam_ros.sim.core.Simulator`.  In real-time mode a
+A thin node around :class:`~shaftbeam_ros.sim.simulator.Simulator`.  In real-time mode a
 dedicated loop thread sleeps until absolute deadlines ``t0 + k T / realtime_factor``
 (``time.monotonic_ns``; no drift), runs the due control periods (a late tick is caught up
 by up to ``max_catchup_steps`` exact physics steps, beyond which an overrun is counted and
@@ -52,9 +52,11 @@ from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import Marker
 
 from . import cdr, node_params
+from ..interface import JOINT_NAMES
 from ..parameters.presets import PresetError
 from ..physics import model_fidelity
-from ..sim.core import beam_shape_matrix, JOINT_NAMES, NS_PER_S, Simulator
+from ..sim.core import beam_shape_matrix
+from ..sim.simulator import NS_PER_S, Simulator
 
 TOPICS = ('joint_states', 'beam_root_wrench', 'clock', 'diagnostics', 'beam_marker')
 _PR_SET_TIMERSLACK = 29

@@ -1,0 +1,225 @@
+# Copyright 2026 shaftbeam_ros contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The simulator's configuration: :class:`SimConfig` (validated once) and its choices.
+
+The command modes, limit policies, root-load models and encoder rules a configuration may
+name, and the fields that a runtime change (:meth:`Simulator.prepare
+<shaftbeam_ros.sim.simulator.Simulator.prepare>`) cannot touch.  No ROS.
+"""
+
+from dataclasses import dataclass, field, replace
+import math
+
+from .._validate import choice, number
+from ..physics.dc_motor import DCMotorParams
+from ..physics.params import NondimParams, ServoParams
+
+COMMAND_MODES = ('position', 'torque', 'voltage')
+LIMIT_POLICIES = ('clamp', 'reject')
+ROOT_LOAD_MODELS = ('modal', 'inertial')
+ENCODER_MODES = ('floor', 'round')
+
+#: SimConfig fields that a runtime change (Simulator.prepare) cannot touch.
+FIXED_WHILE_RUNNING = (
+    'physics_rate_hz', 'command_mode', 'centrifugal_stiffening',
+    'sensor_encoder_counts_per_rev', 'sensor_encoder_mode', 'sensor_moment_noise_std',
+    'sensor_moment_bias', 'sensor_shear_noise_std', 'sensor_shear_bias', 'sensor_seed',
+    'sensor_latency_steps')
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """
+    Everything the simulator needs, validated.
+
+    Attributes
+    ----------
+    params : NondimParams
+        Model parameters and their SI scales.
+    servo_omega_c : float
+        Servo closed-loop natural frequency omega_c [rad/s] (position mode).
+    servo_zeta_c : float
+        Servo damping ratio [-].
+    physics_rate_hz : int
+        Physics steps per second [Hz].
+    steps_per_period : int
+        Physics steps per control period (physics_rate_hz / publish_rate_hz) [-].
+    command_mode : {'position', 'torque', 'voltage'}
+        What the command is: theta_ref [rad], motor torque [N m] or armature voltage [V].
+    position_limit : float
+        |theta_ref| limit in position mode; |theta_m| limit in torque mode, beyond which the
+        drive is cut (fault 'angle_limit') [rad].
+    torque_limit : float
+        |torque| command limit in torque mode; in position mode only reported [N m].
+    limit_policy : {'clamp', 'reject'}
+        What an out-of-range command does.
+    command_timeout : float
+        Watchdog timeout in sim time [s]; 0 disables it.
+    initial_theta_m, initial_q_s, initial_q_b : float
+        Initial motor angle [rad], shaft and beam modal coordinates [-] (q_b = tip / l_b).
+    root_load_model : {'modal', 'inertial'}
+        Root loads from the mode (strain gauge) or from the d'Alembert resultant.
+    shaft_modes, beam_modes : int
+        Number of modes (1 and 1 for the paper's model).
+    model_basis : str
+        'paper' (eq. 32) or a basis offered by ``shaftbeam_ros.physics.multimode``.
+    centrifugal_stiffening : bool
+        Integrate with ``stiffening.StiffenedStepper`` (paper model, position or torque
+        mode only).
+    motor : DCMotorParams or None
+        DC motor, gearbox and amplifier of voltage mode (default ``DCMotorParams()``);
+        None in the other modes.
+    sensor_encoder_counts_per_rev : int
+        Encoder counts per revolution on the published motor and disk angles; 0 = off.
+    sensor_encoder_mode : {'floor', 'round'}
+        Encoder quantisation rule.
+    sensor_moment_noise_std, sensor_moment_bias : float
+        Strain-gauge noise standard deviation and bias on the published M_z [N m].
+    sensor_shear_noise_std, sensor_shear_bias : float
+        The same on the published F_y [N].
+    sensor_seed : int
+        Noise seed (moment: seed, shear: seed + 1).
+    sensor_latency_steps : int
+        Delay of the whole published sample [physics steps]; 0 = off.
+
+    """
+
+    params: NondimParams = field(default_factory=NondimParams)
+    servo_omega_c: float = 0.06
+    servo_zeta_c: float = 0.7
+    physics_rate_hz: int = 1000
+    steps_per_period: int = 1
+    command_mode: str = 'position'
+    position_limit: float = 2.0 * math.pi
+    torque_limit: float = 10.0
+    limit_policy: str = 'clamp'
+    command_timeout: float = 0.5
+    initial_theta_m: float = 0.0
+    initial_q_s: float = 0.0
+    initial_q_b: float = 0.0
+    root_load_model: str = 'modal'
+    shaft_modes: int = 1
+    beam_modes: int = 1
+    model_basis: str = 'paper'
+    centrifugal_stiffening: bool = False
+    motor: DCMotorParams = None
+    sensor_encoder_counts_per_rev: int = 0
+    sensor_encoder_mode: str = 'floor'
+    sensor_moment_noise_std: float = 0.0
+    sensor_moment_bias: float = 0.0
+    sensor_shear_noise_std: float = 0.0
+    sensor_shear_bias: float = 0.0
+    sensor_seed: int = 0
+    sensor_latency_steps: int = 0
+
+    def __post_init__(self):
+        """Validate every field."""
+        if not isinstance(self.params, NondimParams):
+            raise TypeError(f'params must be NondimParams, got {type(self.params).__name__}')
+        s = object.__setattr__
+        s(self, 'servo_omega_c', number('servo_omega_c', self.servo_omega_c, 'rad/s', lo=0.0,
+                                        lo_open=True))
+        s(self, 'servo_zeta_c', number('servo_zeta_c', self.servo_zeta_c, '[-]', lo=0.0,
+                                       lo_open=True, hi=10.0))
+        s(self, 'physics_rate_hz', number('physics_rate_hz', self.physics_rate_hz, 'Hz', lo=1,
+                                          hi=1_000_000, integer=True))
+        s(self, 'steps_per_period', number('steps_per_period', self.steps_per_period, '[-]',
+                                           lo=1, hi=1_000_000, integer=True))
+        choice('command_mode', self.command_mode, COMMAND_MODES)
+        s(self, 'position_limit', number('position_limit', self.position_limit, 'rad', lo=0.0,
+                                         lo_open=True))
+        s(self, 'torque_limit', number('torque_limit', self.torque_limit, 'N m', lo=0.0,
+                                       lo_open=True))
+        choice('limit_policy', self.limit_policy, LIMIT_POLICIES)
+        s(self, 'command_timeout', number('command_timeout', self.command_timeout, 's', lo=0.0))
+        for name in ('initial_theta_m', 'initial_q_s', 'initial_q_b'):
+            s(self, name, number(name, getattr(self, name), '[-]'))
+        if abs(self.initial_theta_m) > self.position_limit:
+            raise ValueError(f'initial_theta_m = {self.initial_theta_m:g} rad is beyond '
+                             f'position_limit = {self.position_limit:g} rad')
+        choice('root_load_model', self.root_load_model, ROOT_LOAD_MODELS)
+        s(self, 'shaft_modes', number('shaft_modes', self.shaft_modes, '[-]', lo=1, hi=50,
+                                      integer=True))
+        s(self, 'beam_modes', number('beam_modes', self.beam_modes, '[-]', lo=1, hi=50,
+                                     integer=True))
+        if not isinstance(self.model_basis, str) or not self.model_basis:
+            raise ValueError(f'model_basis must be a non-empty string, got {self.model_basis!r}')
+        self._check_hardware()
+
+    def _check_hardware(self):
+        """Validate the motor, stiffening and sensor fields and their combinations."""
+        s = object.__setattr__
+        if self.command_mode == 'voltage':
+            if self.motor is None:
+                s(self, 'motor', DCMotorParams())
+            if not isinstance(self.motor, DCMotorParams):
+                raise TypeError(f'motor must be DCMotorParams, got {type(self.motor).__name__}')
+        else:
+            s(self, 'motor', None)
+        if not isinstance(self.centrifugal_stiffening, bool):
+            raise ValueError('centrifugal_stiffening must be true or false, got '
+                             f'{self.centrifugal_stiffening!r}')
+        if self.centrifugal_stiffening:
+            if self.command_mode == 'voltage':
+                raise ValueError(
+                    'centrifugal_stiffening is not available with command_mode voltage '
+                    '(StiffenedStepper integrates the torque-input model, not the motor '
+                    'model with its back-EMF and current limit): use torque or position mode')
+            if (self.shaft_modes, self.beam_modes, self.model_basis) != (1, 1, 'paper'):
+                raise ValueError(
+                    'centrifugal_stiffening needs the paper model (shaft_modes = beam_modes '
+                    "= 1, model_basis 'paper'): StiffenedStepper knows the stiffness of the "
+                    f'one beam mode of eq. (32) only, got {self.shaft_modes} + '
+                    f'{self.beam_modes} modes, basis {self.model_basis!r}')
+        for name, hi in (('sensor_encoder_counts_per_rev', 1e9), ('sensor_seed', 2 ** 31 - 1),
+                         ('sensor_latency_steps', 1e5)):
+            s(self, name, number(name, getattr(self, name), '[-]', lo=0, hi=hi, integer=True))
+        choice('sensor_encoder_mode', self.sensor_encoder_mode, ENCODER_MODES)
+        for name, unit in (('sensor_moment_noise_std', 'N m'), ('sensor_shear_noise_std', 'N')):
+            s(self, name, number(name, getattr(self, name), unit, lo=0.0))
+        for name, unit in (('sensor_moment_bias', 'N m'), ('sensor_shear_bias', 'N')):
+            s(self, name, number(name, getattr(self, name), unit))
+
+    @property
+    def sensors_enabled(self):
+        """Return True when any sensor model changes the published outputs."""
+        return bool(self.sensor_encoder_counts_per_rev or self.sensor_moment_noise_std
+                    or self.sensor_moment_bias or self.sensor_shear_noise_std
+                    or self.sensor_shear_bias or self.sensor_latency_steps)
+
+    @property
+    def command_limit(self):
+        """Limit of |command|: position_limit [rad], torque_limit [N m] or voltage_limit [V]."""
+        if self.command_mode == 'position':
+            return self.position_limit
+        if self.command_mode == 'torque':
+            return self.torque_limit
+        return self.motor.voltage_limit
+
+    @property
+    def publish_rate_hz(self):
+        """Control (publish) rate physics_rate_hz / steps_per_period [Hz]."""
+        return self.physics_rate_hz / self.steps_per_period
+
+    @property
+    def servo(self):
+        """Return the servo as :class:`ServoParams` (omega_c / Omega)."""
+        return ServoParams.from_si(self.servo_omega_c, self.servo_zeta_c,
+                                   self.params.omega_ref)
+
+    def replace(self, **changes):
+        """Return a validated copy with some fields changed."""
+        return replace(self, **changes)
