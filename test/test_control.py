@@ -163,7 +163,7 @@ def test_sampled_loop_tends_to_continuous_and_matches_law():
     h, d = 1e-3, 2
     phi = control.discrete_loop(model, g, h, d)
     from shaftbeam_ros.physics.paper_model import OUTPUT_NAMES
-    from shaftbeam_ros.sim.integrate import zoh_discretize
+    from shaftbeam_ros.physics.discretize import zoh_discretize
     ad, bd = zoh_discretize(model.A, model.B, h * OMEGA)
     c, _ = model.output_matrices()
     ishear = OUTPUT_NAMES.index('root_shear')

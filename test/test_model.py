@@ -20,9 +20,10 @@ import numpy as np
 import pytest
 from scipy.integrate import quad, solve_ivp
 from shaftbeam_ros.physics import modal
+from shaftbeam_ros.physics.discretize import zoh_discretize
 from shaftbeam_ros.physics.paper_model import eq37, eq38_printed, OUTPUT_NAMES, ShaftBeamModel
 from shaftbeam_ros.physics.params import NondimParams, paper_params, PhysicalParams, ServoParams
-from shaftbeam_ros.sim.integrate import paper_step_response, simulate, zoh_discretize, ZohStepper
+from shaftbeam_ros.sim.integrate import paper_step_response, simulate, ZohStepper
 
 COL = {n: i for i, n in enumerate(OUTPUT_NAMES)}
 SERVO = ServoParams(0.06, 0.7)

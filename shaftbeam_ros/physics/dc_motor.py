@@ -42,8 +42,8 @@ import math
 
 import numpy as np
 
+from .discretize import IntegrationError, zoh_discretize
 from .params import PhysicalParams
-from ..sim.integrate import IntegrationError, zoh_discretize
 
 
 def _check(name, value, unit, lo=0.0, lo_open=True, hi=None, allow_inf=False):

@@ -44,7 +44,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from . import modal
-from ..sim.integrate import IntegrationError, zoh_discretize
+from .discretize import IntegrationError, zoh_discretize
 
 _XG, _WG = np.polynomial.legendre.leggauss(128)
 _XI = 0.5 * (_XG + 1.0)

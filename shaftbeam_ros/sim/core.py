@@ -25,9 +25,9 @@ import math
 
 import numpy as np
 
-from .integrate import zoh_discretize
 from ..physics import paper_model as model_module
 from ..physics.dc_motor import MotorStepper
+from ..physics.discretize import zoh_discretize
 from ..physics.multimode import MultiModeModel
 from ..physics.paper_model import ShaftBeamModel
 from ..physics.stiffening import StiffenedStepper

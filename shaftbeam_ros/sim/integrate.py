@@ -23,43 +23,9 @@ length h the exact solution is x+ = Ad x + Bd u with [[Ad, Bd], [0, I]] = expm([
 import math
 
 import numpy as np
-from scipy.linalg import expm
 
+from ..physics.discretize import IntegrationError, zoh_discretize
 from ..physics.paper_model import eq38_printed, ShaftBeamModel
-
-
-class IntegrationError(RuntimeError):
-    """Raised when the state stops being finite."""
-
-
-def zoh_discretize(a, b, h):
-    """
-    Exact zero-order-hold discretisation.
-
-    Parameters
-    ----------
-    a : numpy.ndarray
-        Continuous state matrix (n, n).
-    b : numpy.ndarray
-        Continuous input matrix (n, m).
-    h : float
-        Step length (same time unit as a), > 0.
-
-    Returns
-    -------
-    tuple of numpy.ndarray
-        (Ad, Bd).
-
-    """
-    h = float(h)
-    if not math.isfinite(h) or h <= 0.0:
-        raise ValueError(f'step must be a finite number > 0, got {h!r}')
-    n, m = b.shape
-    big = np.zeros((n + m, n + m))
-    big[:n, :n] = a
-    big[:n, n:] = b
-    e = expm(big * h)
-    return e[:n, :n].copy(), e[:n, n:].copy()
 
 
 class ZohStepper:

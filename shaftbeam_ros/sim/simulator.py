@@ -46,7 +46,7 @@ import numpy as np
 
 from .config import FIXED_WHILE_RUNNING
 from .core import ModelCore, OUTPUT_ROWS
-from .integrate import IntegrationError
+from ..physics.discretize import IntegrationError
 from ..physics.sensors import Encoder, Latency, StrainGauge
 
 NS_PER_S = 1_000_000_000

@@ -1,0 +1,61 @@
+# Copyright 2026 shaftbeam_ros contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Exact zero-order-hold discretisation of a linear model, and the error of a state gone non-finite.
+
+For an input held constant over a step of length h the exact solution of x' = A x + B u is
+x+ = Ad x + Bd u with [[Ad, Bd], [0, I]] = expm([[A, B], [0, 0]] h).  Used by the physics
+steppers (``dc_motor.MotorStepper``, ``stiffening.StiffenedStepper``) and by the simulation
+layer (``sim.integrate``, ``sim.core``); numpy/scipy only.
+"""
+
+import math
+
+import numpy as np
+from scipy.linalg import expm
+
+
+class IntegrationError(RuntimeError):
+    """Raised when the state stops being finite."""
+
+
+def zoh_discretize(a, b, h):
+    """
+    Exact zero-order-hold discretisation.
+
+    Parameters
+    ----------
+    a : numpy.ndarray
+        Continuous state matrix (n, n).
+    b : numpy.ndarray
+        Continuous input matrix (n, m).
+    h : float
+        Step length (same time unit as a), > 0.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        (Ad, Bd).
+
+    """
+    h = float(h)
+    if not math.isfinite(h) or h <= 0.0:
+        raise ValueError(f'step must be a finite number > 0, got {h!r}')
+    n, m = b.shape
+    big = np.zeros((n + m, n + m))
+    big[:n, :n] = a
+    big[:n, n:] = b
+    e = expm(big * h)
+    return e[:n, :n].copy(), e[:n, n:].copy()
