@@ -28,7 +28,7 @@ import math
 import numpy as np
 
 from .multimode import MultiModeModel
-from .paper_model import OUTPUT_NAMES, ShaftBeamModel
+from .paper_model import ShaftBeamModel
 from .reference import exact_frequency
 
 #: Modes N_s = N_b of the converged reference model.
@@ -76,7 +76,7 @@ def quasi_static_response(model, accel=1.0):
     acc[0] = accel
     q[beam] = -np.linalg.solve(k[np.ix_(beam, beam)], m[beam, 0] * accel)
     y = model.outputs_from_accelerations(np.concatenate([q, np.zeros(n)])[None], acc[None])[0]
-    names = list(getattr(model, 'output_names', OUTPUT_NAMES))
+    names = list(model.output_names)
     return {key: float(y[names.index(key)]) for key in QUASI_STATIC_KEYS}
 
 

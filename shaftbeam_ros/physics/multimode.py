@@ -59,8 +59,8 @@ import numpy as np
 from scipy.linalg import cholesky, eigh, LinAlgError
 
 from . import modal
-from .paper_model import LinearOutputs, OUTPUT_NAMES
 from .params import NondimParams, ServoParams
+from .second_order import OUTPUT_NAMES, SecondOrderModel
 
 #: Accepted values of ``basis``.
 BASES = ('paper', 'converged')
@@ -94,7 +94,7 @@ def _positive_definite(m, what):
                          'mu_s, r_ratio)') from None
 
 
-class MultiModeModel(LinearOutputs):
+class MultiModeModel(SecondOrderModel):
     """
     Linear N_s + N_b mode model of the rig with the servo (or the motor torque) as input.
 
@@ -161,7 +161,7 @@ class MultiModeModel(LinearOutputs):
             self._converged_matrices()
         what = 'the mass matrix' if input_mode == 'torque' else 'the elastic mass matrix'
         _positive_definite(self._m if input_mode == 'torque' else self._m[1:, 1:], what)
-        self._build()
+        self._assemble()
 
     # ------------------------------------------------------------------ matrices
     def _beam_vectors(self):
@@ -270,32 +270,6 @@ class MultiModeModel(LinearOutputs):
         c[1:, 1:] = mv @ np.diag(2.0 * zeta * w) @ mv.T
         return 0.5 * (c + c.T)
 
-    def _build(self):
-        """State-space A, B from (M, C, K), as model.ShaftBeamModel builds them."""
-        m, c, k = self._m, self._c, self._k
-        n = m.shape[0]
-        if self.input_mode == 'torque':
-            minv = np.linalg.inv(m)
-            aq, av = -minv @ k, -minv @ c
-            bq = minv[:, [0]]
-        else:
-            w, z = self.servo.omega_ratio, self.servo.zeta_c
-            # theta_m'' = w^2 (u - theta_m) - 2 z w theta_m'; elastic rows from M q'' = ...
-            s_q = np.zeros((1, n))
-            s_q[0, 0] = -w * w
-            s_v = np.zeros((1, n))
-            s_v[0, 0] = -2.0 * z * w
-            s_u = np.array([[w * w]])
-            mee_inv = np.linalg.inv(m[1:, 1:])
-            me0 = m[1:, [0]]
-            e_q = -mee_inv @ (me0 @ s_q + k[1:, :])
-            e_v = -mee_inv @ (me0 @ s_v + c[1:, :])
-            e_u = -mee_inv @ (me0 @ s_u)
-            aq, av, bq = np.vstack([s_q, e_q]), np.vstack([s_v, e_v]), np.vstack([s_u, e_u])
-        self.A = np.block([[np.zeros((n, n)), np.eye(n)], [aq, av]])
-        self.B = np.vstack([np.zeros((n, 1)), bq])
-        self._acc = (aq, av, bq)
-
     @property
     def coordinates(self):
         """Generalised coordinates kept in the state (no shaft ones for K = 0)."""
@@ -303,11 +277,6 @@ class MultiModeModel(LinearOutputs):
         beam = ('q_b',) if self.beam_modes == 1 else tuple(
             f'q_b{i}' for i in range(1, self.beam_modes + 1))
         return ('theta_m',) + shaft[:self._n_s] + beam
-
-    @property
-    def n_states(self):
-        """Return the number of states (twice the number of coordinates)."""
-        return 2 * len(self.coordinates)
 
     @property
     def output_names(self):
@@ -408,28 +377,6 @@ class MultiModeModel(LinearOutputs):
             'motor_torque': jt * om * om, 'shaft_torque': jt * om * om,
         }
         return np.array([per_name[n] for n in OUTPUT_NAMES_MM])
-
-    def energy(self, x):
-        """
-        Mechanical energy 1/2 q'^T M q' + 1/2 q^T K q over J_T Omega^2 [-].
-
-        Parameters
-        ----------
-        x : array_like
-            State(s), shape (n_states,) or (N, n_states).
-
-        Returns
-        -------
-        float or numpy.ndarray
-            Energy per state.
-
-        """
-        m, k = self._m, self._k
-        x = np.asarray(x, dtype=float)
-        n = m.shape[0]
-        q, v = x[..., :n], x[..., n:]
-        return 0.5 * np.einsum('...i,ij,...j->...', v, m, v) + 0.5 * np.einsum(
-            '...i,ij,...j->...', q, k, q)
 
     # -------------------------------------------------------------------- states
     def state_from(self, theta_m=0.0, q_s=0.0, q_b=0.0, theta_m_dot=0.0, q_s_dot=0.0,

@@ -42,72 +42,10 @@ import numpy as np
 
 from . import modal
 from .params import NondimParams, ServoParams
-
-#: Names of the outputs, in the row order of :meth:`ShaftBeamModel.output_matrices`.
-OUTPUT_NAMES = (
-    'theta_m', 'theta_d', 'psi', 'q_s', 'q_b',
-    'theta_m_dot', 'theta_d_dot', 'psi_dot', 'q_s_dot', 'q_b_dot',
-    'theta_m_ddot', 'theta_d_ddot', 'psi_ddot', 'q_b_ddot',
-    'root_moment', 'root_shear', 'root_moment_inertial', 'root_shear_inertial',
-    'motor_torque',
-)
+from .second_order import OUTPUT_NAMES, SecondOrderModel
 
 
-class LinearOutputs:
-    """
-    Outputs y = C x + D u of a linear model, shared by the 1+1 and the multi-mode models.
-
-    The host class provides ``_output_map()`` (G with y = G [q; q'; q'']), ``n_states`` and
-    ``_acc`` = (A_q, A_v, B_q), the accelerations q'' = A_q q + A_v q' + B_q u.
-    """
-
-    def output_matrices(self):
-        """
-        Nondimensional outputs as y = C x + D u, rows in ``OUTPUT_NAMES`` order.
-
-        Units (nondimensional): angles [rad], q_b [-], rates per tau, moments over EI/l_b,
-        forces over EI/l_b^2, torque over J_T Omega^2.  Root loads are those the disk
-        exerts on the beam in the frame (x along the beam, y in the direction of positive
-        rotation, z along the shaft): shear F_y and moment M_z.  'modal' loads come from
-        the mode, F_y = EI y'''(0), M_z = -EI y''(0); 'inertial' ones from the d'Alembert
-        resultant of the beam, F_y = int m_b a_y dx, M_z = int x m_b a_y dx.  The motor
-        torque is the first row of the mass matrix times the accelerations.
-
-        Returns
-        -------
-        tuple of numpy.ndarray
-            (C, D) with shapes (len(OUTPUT_NAMES), n_states) and (len(OUTPUT_NAMES), 1).
-
-        """
-        g = self._output_map()
-        n2 = self.n_states
-        aq, av, bq = self._acc
-        acc = np.hstack([aq, av])
-        return g[:, :n2] + g[:, n2:] @ acc, g[:, n2:] @ bq
-
-    def outputs_from_accelerations(self, x, acc):
-        """
-        Nondimensional outputs from states and given accelerations.
-
-        Parameters
-        ----------
-        x : numpy.ndarray
-            States, shape (N, n_states).
-        acc : numpy.ndarray
-            Accelerations of the coordinates, shape (N, n_states / 2) [per tau^2].
-
-        Returns
-        -------
-        numpy.ndarray
-            Outputs, shape (N, len(OUTPUT_NAMES)).
-
-        """
-        g = self._output_map()
-        n2 = self.n_states
-        return np.asarray(x) @ g[:, :n2].T + np.asarray(acc) @ g[:, n2:].T
-
-
-class ShaftBeamModel(LinearOutputs):
+class ShaftBeamModel(SecondOrderModel):
     """
     Linear model of eq. (32) with the servo (or the motor torque) as input.
 
@@ -152,11 +90,6 @@ class ShaftBeamModel(LinearOutputs):
         """Generalised coordinates kept in the state ('psi' is dropped for K = 0)."""
         return ('theta_m', 'q_b') if self.rigid_shaft else ('theta_m', 'psi', 'q_b')
 
-    @property
-    def n_states(self):
-        """Return the number of states (twice the number of coordinates)."""
-        return 2 * len(self.coordinates)
-
     def second_order(self):
         """
         Mass, damping and stiffness matrices normalised by J_T (in the coordinates kept).
@@ -179,34 +112,12 @@ class ShaftBeamModel(LinearOutputs):
                 np.diag([0.0, self.k_psi, kb]))
 
     def _build(self):
-        m, c, k = self.second_order()
-        n = m.shape[0]
-        if self.input_mode == 'torque':
-            if self.params.jm_ratio <= 0.0:
-                raise ValueError(
-                    'torque input needs a motor inertia: jm_ratio (J_m / J_T) must be > 0 '
-                    f'[-], got {self.params.jm_ratio!r} (with J_m = 0 the lumped '
-                    'shaft inertia makes the motor and disk rows identical)')
-            minv = np.linalg.inv(m)
-            aq, av = -minv @ k, -minv @ c
-            bq = minv[:, [0]]
-        else:
-            w, z = self.servo.omega_ratio, self.servo.zeta_c
-            # theta_m'' = w^2 (u - theta_m) - 2 z w theta_m'
-            s_q = np.zeros((1, n))
-            s_q[0, 0] = -w * w
-            s_v = np.zeros((1, n))
-            s_v[0, 0] = -2.0 * z * w
-            s_u = np.array([[w * w]])
-            mee_inv = np.linalg.inv(m[1:, 1:])
-            me0 = m[1:, [0]]
-            e_q = -mee_inv @ (me0 @ s_q + k[1:, :])
-            e_v = -mee_inv @ (me0 @ s_v + c[1:, :])
-            e_u = -mee_inv @ (me0 @ s_u)
-            aq, av, bq = np.vstack([s_q, e_q]), np.vstack([s_v, e_v]), np.vstack([s_u, e_u])
-        self.A = np.block([[np.zeros((n, n)), np.eye(n)], [aq, av]])
-        self.B = np.vstack([np.zeros((n, 1)), bq])
-        self._acc = (aq, av, bq)
+        if self.input_mode == 'torque' and self.params.jm_ratio <= 0.0:
+            raise ValueError(
+                'torque input needs a motor inertia: jm_ratio (J_m / J_T) must be > 0 '
+                f'[-], got {self.params.jm_ratio!r} (with J_m = 0 the lumped '
+                'shaft inertia makes the motor and disk rows identical)')
+        self._assemble()
 
     # ------------------------------------------------------------------ outputs
     def _output_map(self):
@@ -295,6 +206,26 @@ class ShaftBeamModel(LinearOutputs):
         xi = np.linspace(0.0, 1.0, n)
         return xi * lb, lb * float(q_b) * self.beam(xi)
 
+    def beam_deflection_matrix(self, xi):
+        """
+        Matrix mapping the state to the beam deflection y / l_b at the points xi.
+
+        Parameters
+        ----------
+        xi : array_like
+            Positions x / l_b in [0, 1] [-].
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape (len(xi), n_states) [-]: phi_b(xi) in the q_b column.
+
+        """
+        xi = np.atleast_1d(np.asarray(xi, dtype=float))
+        out = np.zeros((xi.size, self.n_states))
+        out[:, list(self.coordinates).index('q_b')] = self.beam(xi)
+        return out
+
     def natural_frequencies(self):
         """
         Undamped natural frequencies of the elastic part, position mode [rad per tau].
@@ -342,28 +273,6 @@ class ShaftBeamModel(LinearOutputs):
             return np.array([vals[0], vals[2], vals[3], vals[5]])
         ps = self.phi_s
         return np.array([vals[0], ps * vals[1], vals[2], vals[3], ps * vals[4], vals[5]])
-
-    def energy(self, x):
-        """
-        Mechanical energy 1/2 q'^T M q' + 1/2 q^T K q over J_T Omega^2 [-].
-
-        Parameters
-        ----------
-        x : array_like
-            State(s), shape (n_states,) or (N, n_states).
-
-        Returns
-        -------
-        float or numpy.ndarray
-            Energy per state.
-
-        """
-        m, _, k = self.second_order()
-        x = np.asarray(x, dtype=float)
-        n = m.shape[0]
-        q, v = x[..., :n], x[..., n:]
-        return 0.5 * np.einsum('...i,ij,...j->...', v, m, v) + 0.5 * np.einsum(
-            '...i,ij,...j->...', q, k, q)
 
 
 def eq37(tau, theta_max, servo):

@@ -25,7 +25,6 @@ import math
 
 import numpy as np
 
-from ..physics import paper_model as model_module
 from ..physics.dc_motor import MotorStepper
 from ..physics.discretize import zoh_discretize
 from ..physics.multimode import MultiModeModel
@@ -47,7 +46,7 @@ def build_model(params, servo, input_mode, shaft_modes=1, beam_modes=1, basis='p
 
     The paper's eq. (32) (:class:`ShaftBeamModel`) for one shaft and one beam mode in the
     'paper' basis, :class:`~shaftbeam_ros.physics.multimode.MultiModeModel` for anything else
-    (the same state-space interface).
+    (both are :class:`~shaftbeam_ros.physics.second_order.SecondOrderModel`).
 
     Parameters
     ----------
@@ -79,11 +78,6 @@ def build_model(params, servo, input_mode, shaft_modes=1, beam_modes=1, basis='p
                           beam_modes=beam_modes, basis=basis)
 
 
-def _output_names(model):
-    names = getattr(model, 'output_names', None)
-    return tuple(names) if names is not None else model_module.OUTPUT_NAMES
-
-
 def _shaft_torque_row(model, rows):
     """Nondimensional (C row, D) of the shaft torque on the disk, over J_T Omega^2."""
     if 'shaft_torque' in rows:
@@ -103,8 +97,8 @@ def beam_shape_matrix(model, xi):
 
     Parameters
     ----------
-    model : object
-        The model (:class:`ShaftBeamModel`, or one with ``beam_deflection_matrix(xi)``).
+    model : SecondOrderModel
+        The model.
     xi : array_like
         Positions along the beam x / l_b in [0, 1].
 
@@ -114,12 +108,7 @@ def beam_shape_matrix(model, xi):
         Shape (len(xi), n_states).
 
     """
-    xi = np.asarray(xi, dtype=float)
-    if hasattr(model, 'beam_deflection_matrix'):
-        return np.asarray(model.beam_deflection_matrix(xi), dtype=float)
-    out = np.zeros((xi.size, model.n_states))
-    out[:, list(model.coordinates).index('q_b')] = model.beam(xi)
-    return out
+    return np.asarray(model.beam_deflection_matrix(np.asarray(xi, dtype=float)), dtype=float)
 
 
 class ModelCore:
@@ -166,7 +155,7 @@ class ModelCore:
         m = self.model
         self.dtau = p.omega_ref / config.physics_rate_hz
         self.torque_scale = p.inertia_ref * p.omega_ref ** 2      # N m per model unit
-        names = _output_names(m)
+        names = tuple(m.output_names)
         c, d = m.output_matrices()
         #: 'lti' (x+ = step_matrix @ [x; u]), 'stiffened' or 'motor' (stepper.step)
         self.kind, self.stepper, self.output_matrix_held = 'lti', None, None
@@ -246,10 +235,8 @@ class ModelCore:
 
     def natural_frequencies_hz(self):
         """Undamped elastic natural frequencies with the motor held [Hz]."""
-        f = getattr(self.model, 'natural_frequencies', None)
-        if f is None:
-            return np.array([])
-        return np.asarray(f()) * self.config.params.omega_ref / (2.0 * math.pi)
+        f = self.model.natural_frequencies()
+        return np.asarray(f) * self.config.params.omega_ref / (2.0 * math.pi)
 
     def map_state(self, x, old):
         """
