@@ -44,21 +44,14 @@ import numpy as np
 
 from .discretize import IntegrationError, zoh_discretize
 from .params import PhysicalParams
+from .._validate import number
 
 
 def _check(name, value, unit, lo=0.0, lo_open=True, hi=None, allow_inf=False):
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f'{name} must be a number [{unit}], got {value!r}') from None
-    if math.isnan(v) or (math.isinf(v) and not allow_inf):
-        raise ValueError(f'{name} must be finite [{unit}], got {value!r}')
-    if v < lo or (lo_open and v == lo):
-        raise ValueError(f"{name} must be {'>' if lo_open else '>='} {lo:g} [{unit}], "
-                         f'got {value!r}')
-    if hi is not None and v > hi:
-        raise ValueError(f'{name} must be <= {hi:g} [{unit}], got {value!r}')
-    return v
+    """Validate one scalar (:func:`shaftbeam_ros._validate.number`; +inf if allow_inf)."""
+    if allow_inf and isinstance(value, float) and value == math.inf and hi is None:
+        return math.inf                  # no limit
+    return number(name, value, unit, lo=lo, lo_open=lo_open, hi=hi)
 
 
 @dataclass(frozen=True)

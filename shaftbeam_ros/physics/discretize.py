@@ -21,10 +21,10 @@ steppers (``dc_motor.MotorStepper``, ``stiffening.StiffenedStepper``) and by the
 layer (``sim.integrate``, ``sim.core``); numpy/scipy only.
 """
 
-import math
-
 import numpy as np
 from scipy.linalg import expm
+
+from .._validate import number
 
 
 class IntegrationError(RuntimeError):
@@ -50,9 +50,7 @@ def zoh_discretize(a, b, h):
         (Ad, Bd).
 
     """
-    h = float(h)
-    if not math.isfinite(h) or h <= 0.0:
-        raise ValueError(f'step must be a finite number > 0, got {h!r}')
+    h = number('step', h, lo=0.0, lo_open=True)
     n, m = b.shape
     big = np.zeros((n + m, n + m))
     big[:n, :n] = a

@@ -25,6 +25,8 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
+from .._validate import number
+
 
 def shaft_root(mu_s):
     """
@@ -43,9 +45,7 @@ def shaft_root(mu_s):
         The first root beta_s [-] in (0, pi/2).
 
     """
-    mu_s = float(mu_s)
-    if not math.isfinite(mu_s) or mu_s <= 0.0:
-        raise ValueError(f'mu_s must be a finite number > 0 [-], got {mu_s!r}')
+    mu_s = number('mu_s', mu_s, '-', lo=0.0, lo_open=True)
     # beta tan beta rises monotonically from 0 to +inf on (0, pi/2).
     # beta tan beta >= beta^2, so the root is <= sqrt(mu_s): bracket [0, sqrt(mu_s)] keeps
     # it at a fixed fraction of the bracket, and a relative tolerance resolves it even for
@@ -351,8 +351,6 @@ def alpha_gamma(K, mu_s, r_ratio):
         (alpha, gamma) [-].
 
     """
-    r_ratio = float(r_ratio)
-    if not math.isfinite(r_ratio) or r_ratio < 0.0:
-        raise ValueError(f'r_ratio (r / l_b) must be a finite number >= 0 [-], got {r_ratio!r}')
+    r_ratio = number('r_ratio (r / l_b)', r_ratio, '-', lo=0.0)
     i1, i2 = beam_mode(K).integrals(r_ratio)
     return i1 / i2, i1 / shaft_mode_at_tip(mu_s)

@@ -30,6 +30,7 @@ import numpy as np
 from .multimode import MultiModeModel
 from .paper_model import ShaftBeamModel
 from .reference import exact_frequency
+from .._validate import number
 
 #: Modes N_s = N_b of the converged reference model.
 REFERENCE_MODES = 8
@@ -65,9 +66,7 @@ def quasi_static_response(model, accel=1.0):
         d'Alembert resultant), over EI / l_b^2 and EI / l_b [-], as the model's outputs.
 
     """
-    accel = float(accel)
-    if not math.isfinite(accel):
-        raise ValueError(f'accel must be finite [rad per tau^2], got {accel!r}')
+    accel = number('accel', accel, 'rad per tau^2')
     m, _, k = model.second_order()
     coords = list(model.coordinates)
     beam = [i for i, c in enumerate(coords) if c.startswith('q_b')]

@@ -61,6 +61,7 @@ from scipy.linalg import cholesky, eigh, LinAlgError
 from . import modal
 from .params import NondimParams, ServoParams
 from .second_order import OUTPUT_NAMES, SecondOrderModel
+from .._validate import number
 
 #: Accepted values of ``basis``.
 BASES = ('paper', 'converged')
@@ -76,12 +77,7 @@ _W = 0.5 * _GAUSS[1]
 
 def _count(name, value):
     """Validate a number of modes (int, 1..MAX_MODES)."""
-    if isinstance(value, bool) or int(value) != value:
-        raise ValueError(f'{name} must be an integer, got {value!r}')
-    value = int(value)
-    if not 1 <= value <= MAX_MODES:
-        raise ValueError(f'{name} must be between 1 and {MAX_MODES}, got {value}')
-    return value
+    return number(name, value, '', lo=1, hi=MAX_MODES, integer=True)
 
 
 def _positive_definite(m, what):

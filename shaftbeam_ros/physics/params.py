@@ -23,24 +23,16 @@ J_T = J_d + J_bo + J_s, mu_b = m_b l_b^3 / J_T, mu_s = J_s / J_T, Omega = sqrt(E
 from dataclasses import asdict, dataclass, fields, replace
 import math
 
+from .._validate import number
+
 
 def _check(name, value, unit, lo=None, hi=None, lo_open=False, hi_open=False,
            allow_inf=False):
-    """Validate one scalar and return it as float; raise ValueError naming it otherwise."""
-    u = '-' if unit == '-' else unit
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f'{name} must be a number ({u}), got {value!r}') from None
-    if math.isnan(v) or (math.isinf(v) and not allow_inf):
-        raise ValueError(f'{name} must be a finite number ({u}), got {value!r}')
-    if lo is not None and (v < lo or (lo_open and v == lo)):
-        op = '>' if lo_open else '>='
-        raise ValueError(f'{name} must be {op} {lo:g} {u}, got {value!r}')
-    if hi is not None and (v > hi or (hi_open and v == hi)):
-        op = '<' if hi_open else '<='
-        raise ValueError(f'{name} must be {op} {hi:g} {u}, got {value!r}')
-    return v
+    """Validate one scalar (:func:`shaftbeam_ros._validate.number`; +inf if allow_inf)."""
+    if allow_inf and isinstance(value, float) and value == math.inf and hi is None:
+        # +inf is above any lower bound (K = inf, GI_p = inf: a rigid or a free shaft)
+        return math.inf
+    return number(name, value, unit, lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open)
 
 
 def beam_inertia_fraction(r_ratio):

@@ -27,33 +27,9 @@ import math
 
 import numpy as np
 
+from .._validate import number
+
 TWO_PI = 2.0 * math.pi
-
-
-def _finite(name, value, unit, lo=None, lo_open=False):
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f'{name} must be a number [{unit}], got {value!r}') from None
-    if not math.isfinite(v):
-        raise ValueError(f'{name} must be finite [{unit}], got {value!r}')
-    if lo is not None and (v < lo or (lo_open and v == lo)):
-        raise ValueError(f"{name} must be {'>' if lo_open else '>='} {lo:g} [{unit}], "
-                         f'got {value!r}')
-    return v
-
-
-def _count(name, value, unit, lo=0):
-    try:
-        whole = not isinstance(value, bool) and float(value).is_integer()
-    except (TypeError, ValueError, OverflowError):
-        whole = False
-    if not whole:
-        raise ValueError(f'{name} must be an integer [{unit}], got {value!r}')
-    v = int(value)
-    if v < lo:
-        raise ValueError(f'{name} must be >= {lo} [{unit}], got {value!r}')
-    return v
 
 
 class Encoder:
@@ -76,7 +52,8 @@ class Encoder:
     """
 
     def __init__(self, counts_per_rev, mode='floor'):
-        self.counts_per_rev = _count('encoder counts_per_rev', counts_per_rev, 'counts/rev')
+        self.counts_per_rev = number('encoder counts_per_rev', counts_per_rev, 'counts/rev',
+                                     lo=0, integer=True)
         if mode not in ('floor', 'round'):
             raise ValueError(f"encoder mode must be 'floor' or 'round', got {mode!r}")
         self.mode = mode
@@ -158,9 +135,9 @@ class StrainGauge:
 
     def __init__(self, noise_std=0.0, bias=0.0, seed=0, unit='N m'):
         self.unit = str(unit)
-        self.noise_std = _finite('strain gauge noise_std', noise_std, self.unit, lo=0.0)
-        self.bias = _finite('strain gauge bias', bias, self.unit)
-        self.seed = _count('strain gauge seed', seed, '-')
+        self.noise_std = number('strain gauge noise_std', noise_std, self.unit, lo=0.0)
+        self.bias = number('strain gauge bias', bias, self.unit)
+        self.seed = number('strain gauge seed', seed, '-', lo=0, integer=True)
         self._rng = np.random.default_rng(self.seed)
 
     @property
@@ -212,7 +189,8 @@ class Latency:
     """
 
     def __init__(self, delay_steps, initial=None):
-        self.delay_steps = _count('latency delay_steps', delay_steps, 'physics steps')
+        self.delay_steps = number('latency delay_steps', delay_steps, 'physics steps', lo=0,
+                                  integer=True)
         self.initial = initial
         self._fifo = deque()
 
@@ -326,7 +304,7 @@ class SensorChain:
             Measured values, same keys (unconfigured channels unchanged).
 
         """
-        t = _finite('sim_time', sim_time, 's')
+        t = number('sim_time', sim_time, 's')
         if self._last_time is not None and t < self._last_time:
             raise ValueError(f'sim_time went backwards ({t!r} s after {self._last_time!r} s); '
                              'call reset() first')

@@ -45,6 +45,7 @@ from scipy.integrate import solve_ivp
 
 from . import modal
 from .discretize import IntegrationError, zoh_discretize
+from .._validate import number
 
 _XG, _WG = np.polynomial.legendre.leggauss(128)
 _XI = 0.5 * (_XG + 1.0)
@@ -62,11 +63,7 @@ def _check_modes(modes):
 
 
 def _check_r(r_ratio):
-    r = float(r_ratio)
-    if not math.isfinite(r) or r < 0.0:
-        raise ValueError(f'r_ratio (hub radius / beam length) must be finite and >= 0 [-], '
-                         f'got {r_ratio!r}')
-    return r
+    return number('r_ratio (hub radius / beam length)', r_ratio, '-', lo=0.0)
 
 
 def modal_matrices(modes, r_ratio=0.0):
@@ -330,13 +327,9 @@ class SpinUpBeam:
         """Validate the fields."""
         for name, unit in (('length', 'm'), ('mass_per_length', 'kg/m'), ('EI', 'N m^2'),
                            ('spin_time', 's')):
-            v = float(getattr(self, name))
-            if not math.isfinite(v) or v <= 0.0:
-                raise ValueError(f'{name} must be finite and > 0 [{unit}], got {v!r}')
+            number(name, getattr(self, name), unit, lo=0.0, lo_open=True)
         for name, unit in (('hub_radius', 'm'), ('spin_rate', 'rad/s')):
-            v = float(getattr(self, name))
-            if not math.isfinite(v) or v < 0.0:
-                raise ValueError(f'{name} must be finite and >= 0 [{unit}], got {v!r}')
+            number(name, getattr(self, name), unit, lo=0.0)
 
     @property
     def omega_ref(self):

@@ -24,6 +24,7 @@ import math
 
 import numpy as np
 
+from .._validate import number
 from ..physics.discretize import IntegrationError, zoh_discretize
 from ..physics.paper_model import eq38_printed, ShaftBeamModel
 
@@ -232,8 +233,7 @@ def paper_step_response(params, servo=None, theta_max=math.pi / 2, tau_end=600.0
 
     """
     for name, v in (('dtau', dtau), ('tau_end', tau_end)):
-        if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-            raise ValueError(f'{name} must be a finite number > 0 [-], got {v!r}')
+        number(name, v, '-', lo=0.0, lo_open=True)
     model = ShaftBeamModel(params, servo, 'position')
     n_steps = int(round(tau_end / dtau))
     if n_steps < 1 or abs(n_steps * dtau - tau_end) > 1e-9 * max(1.0, tau_end):

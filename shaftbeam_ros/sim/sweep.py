@@ -38,6 +38,7 @@ import time
 import numpy as np
 from scipy.linalg import expm
 
+from .._validate import number
 from ..physics import modal
 from ..physics.params import beam_inertia_fraction, ServoParams
 
@@ -180,9 +181,7 @@ def augmented_zoh(a, b, dtau):
         F, shape (N, n + 1, n + 1).
 
     """
-    dtau = float(dtau)
-    if not math.isfinite(dtau) or dtau <= 0.0:
-        raise ValueError(f'dtau must be a finite number > 0 [-], got {dtau!r}')
+    dtau = number('dtau', dtau, '-', lo=0.0, lo_open=True)
     n = a.shape[1]
     big = np.zeros((a.shape[0], n + 1, n + 1))
     big[:, :n, :n] = a * dtau

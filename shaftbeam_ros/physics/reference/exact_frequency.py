@@ -62,16 +62,15 @@ from scipy.optimize import brentq
 
 from .. import modal
 from ..params import NondimParams
+from ..._validate import number
 
 
 def _unpack(params, disk_ratio=None):
     """Return (K, mu_b, mu_s, r_ratio, j_d) from NondimParams [-]."""
     if not isinstance(params, NondimParams):
         raise TypeError(f'params must be NondimParams, got {type(params).__name__}')
-    jd = max(params.disk_ratio, 0.0) if disk_ratio is None else float(disk_ratio)
-    if not math.isfinite(jd) or jd < 0.0:
-        raise ValueError(f'disk_ratio (J_d / J_T) must be a finite number >= 0 [-], '
-                         f'got {disk_ratio!r}')
+    jd = max(params.disk_ratio, 0.0) if disk_ratio is None else number(
+        'disk_ratio (J_d / J_T)', disk_ratio, '-', lo=0.0)
     return params.K, params.mu_b, params.mu_s, params.r_ratio, jd
 
 
