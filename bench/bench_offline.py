@@ -44,7 +44,8 @@ from shaftbeam_ros.physics import modal
 from shaftbeam_ros.physics.paper_model import ShaftBeamModel
 from shaftbeam_ros.physics.params import PAPER_CASES, PAPER_FREE_CASES, paper_params, ServoParams
 from shaftbeam_ros.sim.integrate import paper_step_response, ZohStepper
-from shaftbeam_ros.sim.sweep import _shaft_root, single_threaded_blas, step_series
+from shaftbeam_ros.sim.jobs import single_threaded_blas
+from shaftbeam_ros.sim.sweep import _shaft_root, step_series
 
 SERVO = ServoParams(0.06, 0.7)
 THETA_MAX = math.pi / 2

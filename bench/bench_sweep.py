@@ -42,7 +42,7 @@ import time
 from common import dump_json, emit, machine_info, REPO  # noqa: I100  (bench-local, sys.path)
 import numpy as np
 from shaftbeam_ros.physics.params import PAPER_CASES, paper_params, ServoParams
-from shaftbeam_ros.sim import sweep
+from shaftbeam_ros.sim import jobs as sim_jobs, sweep
 from shaftbeam_ros.sim.integrate import paper_step_response
 from shaftbeam_ros.tools import sweep_cli
 
@@ -285,7 +285,7 @@ def run(quick=False, plot=None, repeat=None):
         t2.append(dt)
     n_base = 5 if quick else 100
     sub = np.random.default_rng(0).choice(n, min(n_base, n), replace=False)
-    with sweep.single_threaded_blas():
+    with sim_jobs.single_threaded_blas():
         t_base, _, base = _time(
             lambda: baseline_peaks(K[sub], mb[sub], ms[sub], tau_end, dtau), 1)
     res['workers1_s'] = {'median': float(np.median(t1)), 'all': t1}
@@ -298,7 +298,7 @@ def run(quick=False, plot=None, repeat=None):
     res['max_rel_diff_vs_baseline'] = float(np.max(np.abs(peaks[sub] - base) / base))
     res['workers_agree'] = bool(np.array_equal(peaks, p2))
     # where the time goes (N = all cases, one worker)
-    with sweep.single_threaded_blas():
+    with sim_jobs.single_threaded_blas():
         t_build, _, (a, b, _) = _time(lambda: sweep.build_systems(K, mb, ms), rep)
         t_expm, _, _ = _time(lambda: sweep.augmented_zoh(a, b, dtau), rep)
     res['stages_s'] = {'build_systems': t_build, 'expm': t_expm,

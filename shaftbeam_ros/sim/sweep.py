@@ -25,19 +25,20 @@ O(sqrt(n)) matrix products by doubling, the outputs one batched matmul, so a cas
 samples costs about as much as reading its samples.  The model matrices are assembled for
 all cases at once; the beam mode and shaft root are computed once per distinct K and mu_s.
 The cases are cut into independent jobs (:func:`peak_jobs`) that run here, in forked
-processes, or as tasks on a dask.distributed cluster (:func:`run_jobs`; the ``sweep``
-command is :mod:`shaftbeam_ros.sweep_cli`).  BLAS runs on one thread (threadpoolctl).
+processes, or as tasks on a dask.distributed cluster (:func:`run_jobs`, on
+:mod:`shaftbeam_ros.sim.jobs`; the ``sweep`` command is :mod:`shaftbeam_ros.tools.sweep_cli`).
+BLAS runs on one thread (threadpoolctl).
 No rclpy here.
 """
 
 import functools
 import math
 import os
-import time
 
 import numpy as np
 from scipy.linalg import expm
 
+from .jobs import fork_pool, run_on_cluster, single_threaded_blas
 from .._validate import number
 from ..physics import modal
 from ..physics.params import beam_inertia_fraction, ServoParams
@@ -418,7 +419,7 @@ def peak_sweep(K, mu_b, mu_s, tau_end=600.0, dtau=0.01, theta_max=math.pi / 2,
     workers = max(1, min(int(workers), len(jobs), os.cpu_count() or 1))
     if workers == 1:
         return run_jobs(jobs)
-    with _pool(workers) as pool:
+    with fork_pool(workers) as pool:
         parts = pool.map(_peak_chunk, jobs)
     return np.concatenate(parts, axis=0)
 
@@ -462,85 +463,10 @@ def run_jobs(jobs, client=None, on_done=None, stall_timeout=60.0, poll=0.05):
                 if on_done is not None:
                     on_done(job[0].shape[0])
     else:
-        parts = _run_on_cluster(jobs, client, on_done, stall_timeout, poll)
+        parts = run_on_cluster(peak_task, jobs, client, on_done, stall_timeout, poll)
     if not parts:
         return np.zeros((0, 0))
     return np.concatenate(parts, axis=0)
-
-
-def _run_on_cluster(jobs, client, on_done, stall_timeout, poll):
-    """Submit the jobs, collect them as they complete; cancel what is left on any error."""
-    from distributed import as_completed
-    futures = client.map(peak_task, jobs, pure=False)
-    index = {f.key: i for i, f in enumerate(futures)}
-    parts = [None] * len(jobs)
-    left = len(jobs)
-    try:
-        done = as_completed(futures, loop=client.loop)   # client need not be the default
-        no_worker_since = None
-        next_check = time.monotonic() + 1.0
-        while left:
-            batch = done.next_batch(block=False)
-            for fut in batch:
-                i = index[fut.key]
-                parts[i] = fut.result()
-                left -= 1
-                if on_done is not None:
-                    on_done(jobs[i][0].shape[0])
-            if batch:
-                no_worker_since = None
-                continue
-            now = time.monotonic()
-            if now >= next_check:
-                next_check = now + 1.0
-                if client.nthreads():
-                    no_worker_since = None
-                elif no_worker_since is None:
-                    no_worker_since = now
-                elif now - no_worker_since > stall_timeout:
-                    raise RuntimeError(
-                        f'the cluster has had no worker for {stall_timeout:g} s with {left} '
-                        f'of {len(jobs)} tasks left')
-            time.sleep(poll)
-    finally:
-        if left:
-            client.cancel([f for f in futures if not f.done()])
-    return parts
-
-
-def _pool(workers):
-    """Start a forked process pool whose workers run a single-threaded BLAS."""
-    import multiprocessing
-    return multiprocessing.get_context('fork').Pool(workers, initializer=_one_blas_thread)
-
-
-def _one_blas_thread():
-    """Pool initializer: one BLAS thread for the rest of this (forked) process."""
-    _blas().limit(limits=1, user_api='blas')
-
-
-@functools.lru_cache(maxsize=1)
-def _blas():
-    """Return the threadpoolctl controller of this process's BLAS libraries (cached)."""
-    from threadpoolctl import ThreadpoolController
-    return ThreadpoolController()
-
-
-def single_threaded_blas():
-    """
-    Context manager: every BLAS of this process on one thread inside, restored after.
-
-    The sweep's products are small (7-wide): BLAS threads only add synchronisation, and on a
-    loaded machine their spin-waits made a sweep 10-20x slower (measured on 2 cores).  Uses
-    threadpoolctl (the controller is built once per process: entering costs ~15 us).
-
-    Returns
-    -------
-    threadpoolctl limiter
-        Use as ``with single_threaded_blas(): ...``.
-
-    """
-    return _blas().limit(limits=1, user_api='blas')
 
 
 def paper_grid(n_k=25, n_mu_b=16, n_mu_s=25, k_range=(0.01, 100.0), mu_b_range=(0.05, 0.8),
