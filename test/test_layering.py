@@ -27,8 +27,6 @@ import ast
 from pathlib import Path
 import textwrap
 
-import pytest
-
 PACKAGE = 'shaftbeam_ros'
 ROOT = Path(__file__).resolve().parents[1] / PACKAGE
 
@@ -41,14 +39,6 @@ BASE = {'__init__', '_share', '_validate', 'interface', 'progress'}
 ROS_LAYER = 'ros'
 ROS_PREFIXES = ('rclpy', 'rosidl')
 ROS_SUFFIXES = ('_msgs', '_srvs', '_interfaces')
-#: Known violations, waiting for part A of the regroup (issue 12) to move zoh_discretize /
-#: IntegrationError out of sim/integrate.py into physics/: (file, text of the violation).
-PART_A_PENDING = (
-    ('shaftbeam_ros/physics/dc_motor.py', 'physics imports the sim layer '
-     '(shaftbeam_ros.sim.integrate)'),
-    ('shaftbeam_ros/physics/stiffening.py', 'physics imports the sim layer '
-     '(shaftbeam_ros.sim.integrate)'),
-)
 
 
 def _module_name(path, root):
@@ -137,24 +127,11 @@ def violations(root=ROOT):
     return len(files), found
 
 
-def _pending(violation):
-    return any(violation.startswith(f + ':') and text in violation
-               for f, text in PART_A_PENDING)
-
-
 def test_every_module_respects_the_layering():
     n, found = violations()
     print(f'modules scanned: {n}, violations: {len(found)}')
     assert n >= 40, f'scanned only {n} modules under {ROOT}: the scan lost the package'
-    other = [f for f in found if not _pending(f)]
-    assert not other, 'layering violations:\n' + '\n'.join(other)
-
-
-@pytest.mark.xfail(strict=True, reason='part A of issue 12 moves zoh_discretize out of '
-                   'sim/integrate.py; when it has, this passes: delete PART_A_PENDING')
-def test_part_a_physics_no_longer_imports_sim_integrate():
-    _, found = violations()
-    assert not [f for f in found if _pending(f)]
+    assert not found, 'layering violations:\n' + '\n'.join(found)
 
 
 def _plant(tmp_path, files):

@@ -23,7 +23,8 @@ typically read from a preset by :mod:`shaftbeam_ros.parameters.files`.
 from .schema import _ND, NONDIM_KEYS, PHYSICAL_KEYS, SENSOR_KEYS, SHARED_MODEL_KEYS
 from ..physics.dc_motor import DCMotorParams, PARAMETER_KEYS as MOTOR_KEYS
 from ..physics.params import NondimParams, PhysicalParams
-from ..sim.core import ModelCore, SimConfig
+from ..sim.config import SimConfig
+from ..sim.core import ModelCore
 
 PAPER_SERVO_RATIO = 0.06
 

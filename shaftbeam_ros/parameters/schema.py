@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import math
 
 from ..physics.params import SHAFT_END_INERTIA
-from ..sim.core import COMMAND_MODES, ENCODER_MODES, LIMIT_POLICIES, ROOT_LOAD_MODELS
+from ..sim.config import COMMAND_MODES, ENCODER_MODES, LIMIT_POLICIES, ROOT_LOAD_MODELS
 
 DEFAULT_PRESET = 'paper_fig6'
 INF = math.inf

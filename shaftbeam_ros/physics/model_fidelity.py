@@ -28,8 +28,9 @@ import math
 import numpy as np
 
 from .multimode import MultiModeModel
-from .paper_model import OUTPUT_NAMES, ShaftBeamModel
+from .paper_model import ShaftBeamModel
 from .reference import exact_frequency
+from .._validate import number
 
 #: Modes N_s = N_b of the converged reference model.
 REFERENCE_MODES = 8
@@ -65,9 +66,7 @@ def quasi_static_response(model, accel=1.0):
         d'Alembert resultant), over EI / l_b^2 and EI / l_b [-], as the model's outputs.
 
     """
-    accel = float(accel)
-    if not math.isfinite(accel):
-        raise ValueError(f'accel must be finite [rad per tau^2], got {accel!r}')
+    accel = number('accel', accel, 'rad per tau^2')
     m, _, k = model.second_order()
     coords = list(model.coordinates)
     beam = [i for i, c in enumerate(coords) if c.startswith('q_b')]
@@ -76,7 +75,7 @@ def quasi_static_response(model, accel=1.0):
     acc[0] = accel
     q[beam] = -np.linalg.solve(k[np.ix_(beam, beam)], m[beam, 0] * accel)
     y = model.outputs_from_accelerations(np.concatenate([q, np.zeros(n)])[None], acc[None])[0]
-    names = list(getattr(model, 'output_names', OUTPUT_NAMES))
+    names = list(model.output_names)
     return {key: float(y[names.index(key)]) for key in QUASI_STATIC_KEYS}
 
 

@@ -23,43 +23,10 @@ length h the exact solution is x+ = Ad x + Bd u with [[Ad, Bd], [0, I]] = expm([
 import math
 
 import numpy as np
-from scipy.linalg import expm
 
+from .._validate import number
+from ..physics.discretize import IntegrationError, zoh_discretize
 from ..physics.paper_model import eq38_printed, ShaftBeamModel
-
-
-class IntegrationError(RuntimeError):
-    """Raised when the state stops being finite."""
-
-
-def zoh_discretize(a, b, h):
-    """
-    Exact zero-order-hold discretisation.
-
-    Parameters
-    ----------
-    a : numpy.ndarray
-        Continuous state matrix (n, n).
-    b : numpy.ndarray
-        Continuous input matrix (n, m).
-    h : float
-        Step length (same time unit as a), > 0.
-
-    Returns
-    -------
-    tuple of numpy.ndarray
-        (Ad, Bd).
-
-    """
-    h = float(h)
-    if not math.isfinite(h) or h <= 0.0:
-        raise ValueError(f'step must be a finite number > 0, got {h!r}')
-    n, m = b.shape
-    big = np.zeros((n + m, n + m))
-    big[:n, :n] = a
-    big[:n, n:] = b
-    e = expm(big * h)
-    return e[:n, :n].copy(), e[:n, n:].copy()
 
 
 class ZohStepper:
@@ -266,8 +233,7 @@ def paper_step_response(params, servo=None, theta_max=math.pi / 2, tau_end=600.0
 
     """
     for name, v in (('dtau', dtau), ('tau_end', tau_end)):
-        if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-            raise ValueError(f'{name} must be a finite number > 0 [-], got {v!r}')
+        number(name, v, '-', lo=0.0, lo_open=True)
     model = ShaftBeamModel(params, servo, 'position')
     n_steps = int(round(tau_end / dtau))
     if n_steps < 1 or abs(n_steps * dtau - tau_end) > 1e-9 * max(1.0, tau_end):
