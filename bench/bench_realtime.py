@@ -21,8 +21,9 @@ For each rate and repetition, side by side in the same run (30 s each in the ful
 - ``sim``: sim_node (the real SimNode class, its own executor and loop thread) with a
   closed-loop controller in another process answering every joint_states with a
   joint_command.  The node's own wake-to-wake periods and wake latencies are read raw
-  (every sample, through a thin subclass that tees the lists the node keeps for its
-  diagnostics), together with its overrun / lost-step counters and its steps; the
+  (every sample, through the node's public ``loop_stats``:
+  :meth:`~shaftbeam_ros.ros.realtime_loop.LoopStats.tee`), together with its overrun /
+  lost-step counters and its steps, marked ~10 times a second; the
   controller measures the inter-arrival of joint_states and collects the node's
   ``diagnostics`` topic; CPU of the sim process comes from /proc/<pid>/stat;
 - ``naive``: bench/naive_node.py, create_timer under rclpy.spin doing the same work, with
@@ -52,45 +53,20 @@ FIGURES = ('jitter_p50_us', 'jitter_p99_us', 'jitter_p99.9_us', 'jitter_max_us',
 
 
 # ====================================================================== children
-class _Tee(list):
-    """A list whose appends are also recorded in a master list."""
+class _LoopRecord:
+    """Every wake sample of a SimNode's loop, with marks of its counters over time."""
 
-    def __init__(self, master, items=()):
-        super().__init__(items)
-        self.master = master
+    def __init__(self, node):
+        self.node = node
+        self.periods, self.late, self.marks = [], [], []
+        node.loop_stats.tee(self.periods, self.late)     # public: realtime_loop.LoopStats
 
-    def append(self, x):
-        """Append to this list and to the master."""
-        super().append(x)
-        self.master.append(x)
-
-
-def _bench_sim_class():
-    """Return a SimNode subclass that keeps every loop sample the node computes."""
-    from shaftbeam_ros.ros.sim_node import SimNode
-
-    class BenchSimNode(SimNode):
-        def __init__(self, **kw):
-            self.bench = {'periods': [], 'late': [], 'marks': [], 'hook': True}
-            super().__init__(**kw)
-
-        def _publish_diagnostics(self):
-            b = self.bench
-            try:
-                with self._stats_lock:
-                    b['periods'].extend(self._wake_periods)
-                    b['late'].extend(self._wake_late)
-                    self._wake_periods = _Tee(b['periods'], self._wake_periods)
-                    self._wake_late = _Tee(b['late'], self._wake_late)
-                    lc = dict(self.loop_counts)
-                    n_p, n_l = len(b['periods']), len(b['late'])
-                with self.lock:
-                    steps = self.sim.steps
-                b['marks'].append((time.monotonic_ns(), steps, n_p, n_l, lc))
-            except AttributeError:          # the node's internals changed: topic only
-                b['hook'] = False
-            super()._publish_diagnostics()
-    return BenchSimNode
+    def mark(self):
+        """Record (wall clock, steps, samples so far, counters), taken together."""
+        lc, (n_p, n_l) = self.node.loop_stats.snapshot(self.periods, self.late)
+        with self.node.lock:
+            steps = self.node.sim.steps
+        self.marks.append((time.monotonic_ns(), steps, n_p, n_l, lc))
 
 
 def child_sim(a):
@@ -98,41 +74,42 @@ def child_sim(a):
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     import rclpy
     from rclpy.signals import SignalHandlerOptions
-    from shaftbeam_ros.ros.sim_node import make_executor
+    from shaftbeam_ros.ros.sim_node import make_executor, SimNode
     stop = threading.Event()
     rclpy.init(args=['--ros-args', *a.ros_args], signal_handler_options=SignalHandlerOptions.NO)
     install_sigint_stop(stop)
-    node = _bench_sim_class()()
+    node = SimNode()
+    record = _LoopRecord(node)
     ex = make_executor(node.values['executor'])
     ex.add_node(node)
     print('READY', flush=True)
     while not stop.is_set():
         ex.spin_once(timeout_sec=0.1)
+        record.mark()
     node.stop_loop()
-    res = _sim_result(node, read_window(a.window), node.values['physics_rate_hz'],
+    res = _sim_result(node, record, read_window(a.window), node.values['physics_rate_hz'],
                       node.sim.config.steps_per_period)
     node.destroy_node()
     rclpy.try_shutdown()
     emit(res)
 
 
-def _sim_result(node, window, physics_hz, spp):
-    b = node.bench
-    out = {'executor': node.values['executor'], 'hook': b['hook'],
+def _sim_result(node, record, window, physics_hz, spp):
+    out = {'executor': node.values['executor'],
            'published_total': dict(node.publish_counts), 'loop_counts': dict(node.loop_counts)}
-    marks = b['marks']
-    if window is None or not b['hook']:
+    marks = record.marks
+    if window is None:
         return out
     inside = [m for m in marks if window[0] <= m[0] <= window[1]]
     if len(inside) < 2:
-        out['error'] = 'fewer than two diagnostics ticks in the window'
+        out['error'] = 'fewer than two loop marks in the window'
         return out
     m0, m1 = inside[0], inside[-1]
     period = spp / physics_hz
     el = (m1[0] - m0[0]) / 1e9
     steps = m1[1] - m0[1]
-    out.update(period_stats(b['periods'][m0[2]:m1[2]], period))
-    out['wake_latency_us'] = summary(b['late'][m0[3]:m1[3]], 1e-3)
+    out.update(period_stats(record.periods[m0[2]:m1[2]], period))
+    out['wake_latency_us'] = summary(record.late[m0[3]:m1[3]], 1e-3)
     for k in ('overruns', 'lost_steps', 'catchup_periods', 'wakes'):
         out[k] = m1[4][k] - m0[4][k]
     out.update(window_s=el, steps=steps, expected_steps=el * physics_hz,

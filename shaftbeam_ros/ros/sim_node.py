@@ -28,16 +28,13 @@ docs/interface.md for the whole interface.
 """
 
 import ctypes
-import math
 import os
 import sys
 import threading
 import time
 
-from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Point, WrenchStamped
-import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
@@ -51,12 +48,27 @@ from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import Marker
 
-from . import cdr, node_params
+from . import cdr, diagnostics, node_params
+from .marker import BeamMarker
+from .realtime_loop import DeadlineSchedule
+from .. import interface
+from ..interface import BEAM_ROOT_FRAME, JOINT_NAMES
 from ..parameters.presets import PresetError
 from ..physics import model_fidelity
-from ..sim.core import beam_shape_matrix, JOINT_NAMES, NS_PER_S, Simulator
+from ..sim.core import NS_PER_S, Simulator
 
-TOPICS = ('joint_states', 'beam_root_wrench', 'clock', 'diagnostics', 'beam_marker')
+TOPICS = tuple(interface.PUBLISHED)
+#: ROS 2 type name (as in :mod:`shaftbeam_ros.interface`) -> the class sim_node uses
+_TYPES = {'sensor_msgs/msg/JointState': JointState,
+          'geometry_msgs/msg/WrenchStamped': WrenchStamped,
+          'rosgraph_msgs/msg/Clock': ClockMsg,
+          'diagnostic_msgs/msg/DiagnosticArray': DiagnosticArray,
+          'visualization_msgs/msg/Marker': Marker,
+          'std_msgs/msg/Float64': Float64,
+          'std_srvs/srv/Trigger': Trigger,
+          'std_srvs/srv/SetBool': SetBool}
+#: published topics with the state QoS (the others: keep-last 10, reliable)
+_STATE_TOPICS = ('joint_states', 'beam_root_wrench', 'clock')
 _PR_SET_TIMERSLACK = 29
 GIL_SWITCH_INTERVAL = 2e-4       # [s]
 MAX_WARNED_NAMES = 16            # unknown joint names warned about (then silently ignored)
@@ -71,10 +83,6 @@ def _qos(reliability, depth):
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=rel)
 
 
-def _stamp(ns):
-    return Time(sec=ns // NS_PER_S, nanosec=ns % NS_PER_S)
-
-
 def _fmt_ns(ns):
     """Format integer nanoseconds as exact seconds, e.g. '1.005000000 s'."""
     return f'{ns // NS_PER_S}.{ns % NS_PER_S:09d} s'
@@ -86,14 +94,6 @@ def _tight_timer_slack():
         ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_TIMERSLACK, 1000, 0, 0, 0)
     except (OSError, AttributeError):
         pass
-
-
-def _percentiles_us(samples):
-    if not samples:
-        return (math.nan, math.nan, math.nan)
-    a = np.asarray(samples, dtype=float) / 1e3
-    p50, p99 = np.percentile(a, [50.0, 99.0])
-    return float(p50), float(p99), float(a.max())
 
 
 class SimNode(Node):
@@ -114,6 +114,10 @@ class SimNode(Node):
         The simulator (use under :attr:`lock`).
     publish_counts : dict
         Messages published so far, by topic name.
+    schedule : shaftbeam_ros.ros.realtime_loop.DeadlineSchedule
+        The real-time loop's deadline schedule (unused in lockstep).
+    loop_stats : shaftbeam_ros.ros.realtime_loop.LoopStats
+        The loop's counters and wake samples (``loop_stats.counts`` is :attr:`loop_counts`).
 
     """
 
@@ -140,44 +144,45 @@ class SimNode(Node):
         self._paused = False
         self._rtf = v['realtime_factor']
         self._publish_clock = v['publish_clock'] or self._lockstep or self._rtf != 1.0
-        self._max_catchup = v['max_catchup_steps']
         self._latest = None                       # accepted command waiting for its period
         self._warned_names = set()                # unknown joint names warned about
         self._warned_keys = set()                 # other warn-once messages given
         self._names_capped = False                # MAX_WARNED_NAMES reached
-        self._resync = True
-        self._stats_lock = threading.Lock()
-        self._wake_periods, self._wake_late = [], []
-        self.loop_counts = {'overruns': 0, 'lost_steps': 0, 'catchup_periods': 0,
-                            'wakes': 0}
+        spp = self.sim.config.steps_per_period
+        self.schedule = DeadlineSchedule(spp * NS_PER_S / self.sim.config.physics_rate_hz,
+                                         spp, self._rtf, v['max_catchup_steps'])
+        self.loop_stats = self.schedule.stats
+        self.loop_counts = self.loop_stats.counts
         self._rtf_mark = None
         self._kick_armed = True
         self._last_kick = None
-        self._shape_cache = (None,)
+        self._marker = None
 
         # serialised state messages: one writer set for the loop thread, one for callbacks
         self._loop_writers, self._cb_writers = self._state_writers(), self._state_writers()
         state_qos = _qos(v['state_qos_reliability'], v['state_qos_depth'])
         cmd_qos = _qos(v['command_qos_reliability'], v['command_qos_depth'])
-        self._js_pub = self.create_publisher(JointState, 'joint_states', state_qos)
-        self._wrench_pub = self.create_publisher(WrenchStamped, 'beam_root_wrench', state_qos)
-        self._clock_pub = self.create_publisher(ClockMsg, 'clock', state_qos)
-        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
-        self._marker_pub = self.create_publisher(Marker, 'beam_marker', 10)
+        pubs = {topic: self.create_publisher(
+            _TYPES[type_name], topic, state_qos if topic in _STATE_TOPICS else 10)
+            for topic, type_name in interface.PUBLISHED.items()}
+        self._js_pub, self._wrench_pub, self._clock_pub, self._diag_pub, self._marker_pub = (
+            pubs[topic] for topic in ('joint_states', 'beam_root_wrench', 'clock',
+                                      'diagnostics', 'beam_marker'))
         # raw: the commands arrive as CDR bytes, read by shaftbeam_ros.ros.cdr (3 us, not the
         # ~30 us of rclpy's message conversion); anything it cannot read goes to rclpy
         cmd_subs = (
-            (self.create_subscription(JointState, 'joint_command', self._on_joint_command,
-                                      cmd_qos, raw=True), self._on_joint_command),
-            (self.create_subscription(Float64, 'motor_command', self._on_motor_command,
-                                      cmd_qos, raw=True), self._on_motor_command))
+            (self.create_subscription(_TYPES[interface.SUBSCRIBED[topic]], topic, handler,
+                                      cmd_qos, raw=True), handler)
+            for topic, handler in (('joint_command', self._on_joint_command),
+                                   ('motor_command', self._on_motor_command)))
         self._take_lock = threading.Lock()
         self._polled = () if self._lockstep else self._poll_from_loop(cmd_subs)
         srv_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=SERVICE_QUEUE_DEPTH,
                              reliability=ReliabilityPolicy.RELIABLE)
-        self.create_service(Trigger, '~/reset', self._on_reset, qos_profile=srv_qos)
-        self.create_service(SetBool, '~/pause', self._on_pause, qos_profile=srv_qos)
-        self.create_service(Trigger, '~/step', self._on_step, qos_profile=srv_qos)
+        for name, callback in (('~/reset', self._on_reset), ('~/pause', self._on_pause),
+                               ('~/step', self._on_step)):
+            self.create_service(_TYPES[interface.SERVICES[name]], name, callback,
+                                qos_profile=srv_qos)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         # in real time the loop thread runs these after a period's publish, in its slack: an
         # executor timer would take the GIL for 0.1-0.2 ms at any moment, delaying a wake-up
@@ -318,7 +323,7 @@ class SimNode(Node):
 
     @staticmethod
     def _state_writers():
-        return cdr.JointStateWriter(JOINT_NAMES), cdr.WrenchStampedWriter('beam_root')
+        return cdr.JointStateWriter(JOINT_NAMES), cdr.WrenchStampedWriter(BEAM_ROOT_FRAME)
 
     def _advance_and_publish(self):
         """Advance one control period with the held command and publish (lockstep/step)."""
@@ -453,7 +458,7 @@ class SimNode(Node):
         with self.lock:
             self.sim.reset()
             self._latest = None
-            self._resync = True
+            self.schedule.resync()
             self._kick_armed = True
             self._last_kick = None
         self._wake.set()
@@ -466,7 +471,7 @@ class SimNode(Node):
     def _on_pause(self, request, response):
         with self.lock:
             self._paused = bool(request.data)
-            self._resync = True
+            self.schedule.resync()
             t = self.sim.sim_time_ns
         self._wake.set()
         response.success = True
@@ -502,8 +507,9 @@ class SimNode(Node):
             self._rtf = values['realtime_factor']
             self._publish_clock = (values['publish_clock'] or self._lockstep
                                    or self._rtf != 1.0)
-            self._max_catchup = values['max_catchup_steps']
-            self._resync = True
+            self.schedule.realtime_factor = self._rtf
+            self.schedule.max_catchup_steps = values['max_catchup_steps']
+            self.schedule.resync()
             self.values = values
         self._wake.set()
         self.get_logger().info(f'parameters changed: {", ".join(changed)}')
@@ -555,41 +561,20 @@ class SimNode(Node):
                     self.get_logger().warning(f'rt_priority {prio} not granted ({exc}): '
                                               'the loop runs at normal priority')
         mono = time.monotonic_ns
-        spp = self.sim.config.steps_per_period
-        period_sim_ns = spp * NS_PER_S / self.sim.config.physics_rate_hz
-        t0 = j = 0
-        last_wake = None
+        schedule = self.schedule
         while not self._stop.is_set():
             if self._paused:
                 self._drain_commands()
                 self._run_loop_timers(mono())
                 self._wake.wait(0.05)
                 self._wake.clear()
-                last_wake = None
+                schedule.rest()
                 continue
-            if self._resync:
-                self._resync = False
-                t0, j = mono(), 0
-            rtf = self._rtf
             now = mono()
-            if rtf > 0.0:
-                wall_period = period_sim_ns / rtf
-                due = int((now - t0) // wall_period) - j
-                if due <= 0:
-                    deadline = t0 + round((j + 1) * wall_period)
-                    time.sleep(min(deadline - now, 50_000_000) / 1e9)
-                    continue
-            else:
-                wall_period, due = 0.0, 1
-            with self._stats_lock:
-                if last_wake is not None:
-                    self._wake_periods.append(now - last_wake)
-                if rtf > 0.0:
-                    self._wake_late.append(now - t0 - round((j + 1) * wall_period))
-            last_wake = now
-            self.loop_counts['wakes'] += 1
-            max_periods = 1 + -(-self._max_catchup // spp)
-            run = min(due, max_periods)
+            run = schedule.tick(now)
+            if run == 0:
+                time.sleep(min(schedule.next_deadline_ns - now, 50_000_000) / 1e9)
+                continue
             for _ in range(run):
                 # per period, not per wake: commands that arrive while a late loop catches
                 # up act during the catch-up (and keep the watchdog armed)
@@ -604,111 +589,29 @@ class SimNode(Node):
                     vals = self.sim.advance_period().tolist()
                     stamp = self.sim.sim_time_ns
                 self._publish_state(vals, stamp)
-            self.loop_counts['catchup_periods'] += run - 1
-            j += run
-            if due > run:
-                # too late to catch up: skip the periods beyond the catch-up budget.  The
-                # schedule moves by exactly those periods (no re-synchronisation to "now",
-                # which would leave the time spent catching up uncounted), so sim time +
-                # lost time == wall time holds to the nanosecond.
-                self.loop_counts['overruns'] += 1
-                self.loop_counts['lost_steps'] += (due - run) * spp
-                t0 += round((due - run) * wall_period)
             self._run_loop_timers(mono())
-            if rtf == 0.0:
+            if schedule.realtime_factor == 0.0:
                 time.sleep(0)
 
     # -------------------------------------------------------------- diagnostics
     def _publish_diagnostics(self):
-        with self._stats_lock:
-            periods, self._wake_periods = self._wake_periods, []
-            late, self._wake_late = self._wake_late, []
+        periods, late = self.loop_stats.drain()
         mono = time.monotonic_ns()
         with self.lock:
-            s = self.sim
-            steps, t_ns, age = s.steps, s.sim_time_ns, s.command_age()
-            wd, fault, cmd = s.watchdog_state, s.fault, s.command
-            counts = dict(s.command_counts)
-            tle, trips, reconf = s.torque_limit_exceeded, s.watchdog_trips, s.reconfigurations
-            ilim = s.current_limited_steps
-            core = s.core
-        mark, self._rtf_mark = self._rtf_mark, (mono, steps)
-        rtf_meas = math.nan
-        if mark is not None and mono > mark[0] and steps >= mark[1]:
-            rtf_meas = (steps - mark[1]) / core.config.physics_rate_hz / ((mono - mark[0]) / 1e9)
-        p50, p99, pmax = _percentiles_us(periods)
-        _, l99, lmax = _percentiles_us(late)
-        p = core.config.params
-        freqs = ', '.join(f'{f:.4g}' for f in core.natural_frequencies_hz())
-        kv = {
-            'sim_time_s': f'{t_ns / 1e9:.6f}', 'steps': str(steps),
-            'mode': 'lockstep' if self._lockstep else 'realtime',
-            'paused': str(self._paused), 'realtime_factor_set': f'{self._rtf:g}',
-            'realtime_factor_measured': f'{rtf_meas:.4f}',
-            'loop_period_p50_us': f'{p50:.1f}', 'loop_period_p99_us': f'{p99:.1f}',
-            'loop_period_max_us': f'{pmax:.1f}', 'wake_latency_p99_us': f'{l99:.1f}',
-            'wake_latency_max_us': f'{lmax:.1f}',
-            'overruns': str(self.loop_counts['overruns']),
-            'lost_steps': str(self.loop_counts['lost_steps']),
-            'catchup_periods': str(self.loop_counts['catchup_periods']),
-            'command_mode': core.config.command_mode, 'command': f'{cmd:.9g}',
-            'command_age_s': f'{age:.6f}', 'watchdog': wd, 'watchdog_trips': str(trips),
-            'fault': fault or 'none',
-            'commands_accepted': str(counts['accepted']),
-            'commands_clamped': str(counts['clamped']),
-            'rejected_out_of_range': str(counts['out_of_range']),
-            'rejected_non_finite': str(counts['non_finite']),
-            'rejected_missing_motor': str(self.node_counts['missing_motor']),
-            'rejected_missing_field': str(self.node_counts['missing_field']),
-            'rejected_malformed': str(self.node_counts['malformed']),
-            'rejected_too_large': str(self.node_counts['too_large']),
-            'commands_superseded': str(self.node_counts['superseded']),
-            'commands_while_paused': str(self.node_counts['while_paused']),
-            'torque_limit_exceeded': str(tle), 'current_limited_steps': str(ilim),
-            'reconfigurations': str(reconf),
-            'K': f'{p.K:.9g}', 'mu_b': f'{p.mu_b:.9g}', 'mu_s': f'{p.mu_s:.9g}',
-            'omega_ref_rad_s': f'{p.omega_ref:.9g}', 'natural_frequencies_hz': freqs,
-        }
-        for topic in TOPICS:
-            kv[f'published_{topic}'] = str(self.publish_counts[topic])
-        st = DiagnosticStatus(name=f'{self.get_fully_qualified_name()}: rig',
-                              hardware_id='shaftbeam_ros simulated rig')
-        if fault:
-            st.level, st.message = DiagnosticStatus.ERROR, f'fault: {fault}'
-        elif wd == 'tripped':
-            st.level, st.message = DiagnosticStatus.WARN, 'watchdog tripped: no command'
-        elif self.loop_counts['overruns']:
-            st.level, st.message = DiagnosticStatus.WARN, 'loop overruns'
-        else:
-            st.level, st.message = DiagnosticStatus.OK, 'running' if not self._paused else \
-                'paused'
-        st.values = [KeyValue(key=k, value=val) for k, val in kv.items()]
-        arr = DiagnosticArray(status=[st])
-        arr.header.stamp = _stamp(t_ns)
-        self._diag_pub.publish(arr)
+            snap = diagnostics.sim_snapshot(self.sim)
+        mark, self._rtf_mark = self._rtf_mark, (mono, snap['steps'])
+        rtf_meas = diagnostics.measured_rtf(mark, mono, snap['steps'],
+                                            snap['core'].config.physics_rate_hz)
+        loop_counts = dict(self.loop_counts)
+        kv = diagnostics.rig_values(
+            snap, lockstep=self._lockstep, paused=self._paused, rtf_set=self._rtf,
+            rtf_meas=rtf_meas, periods=periods, late=late, loop_counts=loop_counts,
+            node_counts=self.node_counts, publish_counts=self.publish_counts)
+        self._diag_pub.publish(diagnostics.rig_array(
+            self.get_fully_qualified_name(), kv, snap, loop_counts['overruns'], self._paused))
         self.publish_counts['diagnostics'] += 1
 
     # ------------------------------------------------------------------- marker
-    def _marker_geometry(self, core):
-        """Body-frame geometry of the marker for one model core (cached)."""
-        n_pts = self.values['marker_points']
-        xi = np.linspace(0.0, 1.0, n_pts)
-        p = core.config.params
-        lb, r = p.beam_length, p.r_ratio * p.beam_length
-        a = np.linspace(0.0, 2.0 * math.pi, 25) if r > 0.0 else np.zeros(0)
-        circle = np.column_stack([r * np.cos(a), r * np.sin(a)])
-        m = Marker()
-        m.header.frame_id = self.values['base_frame_id']
-        m.ns = self.get_fully_qualified_name()
-        m.id = 0
-        m.type = Marker.LINE_STRIP
-        m.action = Marker.ADD
-        m.pose.orientation.w = 1.0
-        m.scale.x = 0.01 * lb
-        m.color.r, m.color.g, m.color.b, m.color.a = 0.2, 0.6, 1.0, 1.0
-        m.points = [Point() for _ in range(len(circle) + n_pts)]
-        return core, lb * beam_shape_matrix(core.model, xi), circle, r + xi * lb, m
-
     def _publish_marker(self):
         """Draw the disk rim and the deflected beam (LINE_STRIP in base_frame_id)."""
         with self.lock:
@@ -716,22 +619,13 @@ class SimNode(Node):
             theta_d = float(self.sim.y_true[1])     # the rig itself, not its sensors
             core = self.sim.core
             t_ns = self.sim.sim_time_ns
-        if self._shape_cache[0] is not core:
-            self._shape_cache = self._marker_geometry(core)
-        _, shape, circle, radial, m = self._shape_cache
-        with np.errstate(all='ignore'):
-            body = np.vstack([circle, np.column_stack([radial, shape @ x])])
-        if not (math.isfinite(theta_d) and np.isfinite(body).all()):
-            # only reachable between an injected/corrupt state and the next physics step,
-            # which restores the last finite state: keep the last marker instead
+        if self._marker is None or self._marker.core is not core:
+            self._marker = BeamMarker(core, self.values['marker_points'],
+                                      self.values['base_frame_id'],
+                                      self.get_fully_qualified_name())
+        m = self._marker.update(x, theta_d, t_ns)
+        if m is None:
             return
-        c, s = math.cos(theta_d), math.sin(theta_d)
-        xs = (c * body[:, 0] - s * body[:, 1]).tolist()
-        ys = (s * body[:, 0] + c * body[:, 1]).tolist()
-        for pt, px, py in zip(m.points, xs, ys):
-            pt.x, pt.y = px, py
-        st = m.header.stamp
-        st.sec, st.nanosec = divmod(t_ns, NS_PER_S)
         self._marker_pub.publish(m)
         self.publish_counts['beam_marker'] += 1
 
