@@ -75,11 +75,42 @@ def descriptor(spec):
     return d
 
 
-def _coerce_integer_overrides(node):
-    """Let ``-p K:=5`` mean 5.0 for a double parameter (rclpy would refuse the type)."""
+def parameter_overrides(node):
+    """
+    Return the node's parameter overrides, the dict rclpy's declare_parameter reads.
+
+    rclpy (Jazzy) has no public accessor for the overrides (``-p``, ``--params-file``,
+    ``parameter_overrides=``) before a parameter is declared, and none to change one:
+    this is the one place that reads its private ``Node._parameter_overrides``.
+    test/test_node_params_internals.py fails if rclpy changes it.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node.
+
+    Returns
+    -------
+    dict
+        name -> rclpy.parameter.Parameter; changes are seen by later declarations.
+
+    Raises
+    ------
+    RuntimeError
+        If this rclpy keeps its overrides elsewhere (loudly: a quiet fallback would ignore
+        every ``-p``).
+
+    """
     overrides = getattr(node, '_parameter_overrides', None)
     if not isinstance(overrides, dict):
-        return
+        raise RuntimeError('this rclpy keeps no Node._parameter_overrides dict: '
+                           'shaftbeam_ros.ros.node_params.parameter_overrides needs a port')
+    return overrides
+
+
+def _coerce_integer_overrides(node):
+    """Let ``-p K:=5`` mean 5.0 for a double parameter (rclpy would refuse the type)."""
+    overrides = parameter_overrides(node)
     for name, p in list(overrides.items()):
         spec = SPEC.get(name)
         if spec is not None and spec.type == 'double' and p.type_ == Parameter.Type.INTEGER:
@@ -132,7 +163,7 @@ def declare_all(node):
             values[spec.name] = node.get_parameter(spec.name).value
             continue
         values[spec.name] = _declare(node, spec, file_values.get(spec.name, spec.default))
-    overrides = set(getattr(node, '_parameter_overrides', {}) or {})
+    overrides = set(parameter_overrides(node))
     wrong_set = sorted(overrides & set(presets.inactive_model_keys(values['model_units'])))
     if wrong_set:
         raise PresetError(f'{", ".join(wrong_set)} given, but model_units is '

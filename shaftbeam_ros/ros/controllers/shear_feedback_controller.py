@@ -44,19 +44,6 @@ class ShearFeedbackController(CommandNode):
 
     def __init__(self, node_name='shear_feedback_controller', **kwargs):
         super().__init__(node_name, **kwargs)
-        p = self.declare_parameter
-        p('k_f', 0.0, describe('shear gain k_f: rad/N (position mode) or N m/N (torque '
-                               'mode); 0 = feedback off', -1.0e6, 1.0e6))
-        p('k_r', 0.0, describe('shear-rate gain k_r: rad s/N or N m s/N', -1.0e6, 1.0e6))
-        p('rate_filter', 0.005, describe('time constant of the shear-rate filter [s]',
-                                         1.0e-6, 10.0))
-        p('kp', 0.0, describe('torque mode: PD proportional gain [N m/rad]', 0.0, 1.0e6))
-        p('kd', 0.0, describe('torque mode: PD derivative gain [N m s/rad]', 0.0, 1.0e6))
-        p('command_limit', 0.0, describe('|command| saturation [rad or N m] (0 = none)',
-                                         0.0, 1.0e6))
-        p('shear_source', 'wrench', describe(
-            "'wrench': beam_root_wrench force.y; 'joint_states': effort of beam_tip",
-            choices=('wrench', 'joint_states')))
         g = self.get_parameter
         self.source = g('shear_source').value
         if self.source not in ('wrench', 'joint_states'):
@@ -70,13 +57,22 @@ class ShearFeedbackController(CommandNode):
             f'{gains.rate_filter:g} s, k_p = {gains.k_p:g}, k_d = {gains.k_d:g}; shear from '
             f'{self.source}')
 
-    @property
-    def needs_wrench(self):
-        """Wait for beam_root_wrench when it is the shear source."""
-        try:
-            return self.get_parameter('shear_source').value == 'wrench'
-        except Exception:      # noqa: B902 - before the parameter exists
-            return True
+    def declare_own_parameters(self):
+        """Declare the gains and the shear source; wait for the wrench when it is that."""
+        p = self.declare_parameter
+        p('k_f', 0.0, describe('shear gain k_f: rad/N (position mode) or N m/N (torque '
+                               'mode); 0 = feedback off', -1.0e6, 1.0e6))
+        p('k_r', 0.0, describe('shear-rate gain k_r: rad s/N or N m s/N', -1.0e6, 1.0e6))
+        p('rate_filter', 0.005, describe('time constant of the shear-rate filter [s]',
+                                         1.0e-6, 10.0))
+        p('kp', 0.0, describe('torque mode: PD proportional gain [N m/rad]', 0.0, 1.0e6))
+        p('kd', 0.0, describe('torque mode: PD derivative gain [N m s/rad]', 0.0, 1.0e6))
+        p('command_limit', 0.0, describe('|command| saturation [rad or N m] (0 = none)',
+                                         0.0, 1.0e6))
+        p('shear_source', 'wrench', describe(
+            "'wrench': beam_root_wrench force.y; 'joint_states': effort of beam_tip",
+            choices=('wrench', 'joint_states')))
+        self.needs_wrench = self.get_parameter('shear_source').value == 'wrench'
 
     def compute(self, t, target, target_rate):
         """Return theta_ref [rad] or the motor torque [N m]."""

@@ -69,7 +69,15 @@ class CommandNode(Node):
     """
     Base of the controllers: parameters, the target sequence, state input, command output.
 
-    Subclasses override :meth:`compute` (value from the target and the latest inputs).
+    Subclasses override :meth:`compute` (value from the target and the latest inputs) and
+    :meth:`declare_own_parameters` (their parameters, and :attr:`needs_wrench`).
+
+    Attributes
+    ----------
+    needs_wrench : bool
+        Whether the node also subscribes to beam_root_wrench and waits for it; fixed when
+        the node is built.
+
     """
 
     needs_wrench = False
@@ -98,6 +106,7 @@ class CommandNode(Node):
             choices=('reliable', 'best_effort')))
         p('qos_depth', 10, describe('keep-last depth of the command and input topics', 1,
                                     10000, integer=True))
+        self.declare_own_parameters()
         g = self.get_parameter
         self.mode = g('command_mode').value
         if self.mode not in ('position', 'torque'):
@@ -130,6 +139,9 @@ class CommandNode(Node):
             self.create_subscription(WrenchStamped, 'beam_root_wrench', self._on_wrench, qos)
         if self.trigger == 'timer':
             self.create_timer(1.0 / g('command_rate_hz').value, self._on_timer)
+
+    def declare_own_parameters(self):
+        """Declare a subclass's parameters and set :attr:`needs_wrench` (before the inputs)."""
 
     # ---------------------------------------------------------------- inputs
     def _on_state(self, msg):
