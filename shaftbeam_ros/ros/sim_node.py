@@ -170,7 +170,7 @@ class SimNode(Node):
                                       'diagnostics', 'beam_marker'))
         # raw: the commands arrive as CDR bytes, read by shaftbeam_ros.ros.cdr (3 us, not the
         # ~30 us of rclpy's message conversion); anything it cannot read goes to rclpy
-        cmd_subs = (
+        cmd_subs = tuple(
             (self.create_subscription(_TYPES[interface.SUBSCRIBED[topic]], topic, handler,
                                       cmd_qos, raw=True), handler)
             for topic, handler in (('joint_command', self._on_joint_command),
