@@ -21,10 +21,10 @@ The one use of rclpy internals in the package: a Node's parameter overrides.
 rclpy stops keeping the overrides there or stops declaring parameters from that dict.
 """
 
+import pytest
 import rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-import pytest
 
 from shaftbeam_ros.ros import node_params
 

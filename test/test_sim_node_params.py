@@ -121,7 +121,8 @@ def test_loop_parameters_change_at_runtime(make_node):
     assert _set(node, realtime_factor=3.0, publish_clock=True, max_catchup_steps=5,
                 command_timeout=0.2, torque_limit=1.0, limit_policy='reject',
                 root_load_model='inertial', initial_q_b=0.05)
-    assert node._rtf == 3.0 and node._publish_clock and node._max_catchup == 5
+    assert node._rtf == 3.0 and node._publish_clock
+    assert (node.schedule.realtime_factor, node.schedule.max_catchup_steps) == (3.0, 5)
     c = node.sim.config
     assert (c.command_timeout, c.torque_limit, c.limit_policy, c.root_load_model,
             c.initial_q_b) == (0.2, 1.0, 'reject', 'inertial', 0.05)

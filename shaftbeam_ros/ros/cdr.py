@@ -36,12 +36,12 @@ publisher can send as ``bytes`` and a ``raw=True`` subscription receives.
   :func:`read_joint_state` and 0.4 ms for rclpy's deserialiser.
 
 Pure Python (struct, numpy); no rclpy import.  The writers live in ``_cdr_write``, the
-readers in ``_cdr_read``; this module is the public one.  ``test/test_cdr.py`` checks every writer and reader
-against rclpy's own serialisation.
+readers in ``_cdr_read``; this module is the public one.  ``test/test_cdr.py`` checks every
+writer and reader against rclpy's own serialisation.
 """
 
 
-from ._cdr_read import (JointCommand, MAX_ITEMS, NAMES_SHOWN, joint_command_from,
+from ._cdr_read import (joint_command_from, JointCommand, MAX_ITEMS, NAMES_SHOWN,
                         position_offset, read_float64, read_joint_command, read_joint_state,
                         read_joint_state_stamp, strip_padding)
 from ._cdr_write import (ENCAPSULATION_LE, JointStateWriter, pack_clock, pack_float64,
