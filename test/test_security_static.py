@@ -48,9 +48,9 @@ BANNED_ATTRS = {('os', 'system'), ('os', 'popen'), ('yaml', 'unsafe_load'),
 SAFE_LOADERS = {'SafeLoader', 'CSafeLoader'}
 #: (module, function) -> why a dynamic import / library load there is safe
 DYNAMIC_OK = {
-    ('ros.experiment', '_msg_class'): 'type names from the graph are checked against the '
-                                      'Jazzy type store (standard message packages) before '
-                                      'import',
+    ('ros.recorder', '_msg_class'): 'type names from the graph are checked against the '
+                                    'Jazzy type store (standard message packages) before '
+                                    'import',
 }
 #: command entry points that may touch DDS
 COMMANDS = {('ros.sim_node', 'main'), ('ros.experiment', 'main'),
@@ -173,7 +173,7 @@ def test_the_scan_catches_what_it_looks_for(tmp_path):
 
 
 def test_the_guarded_dynamic_import_refuses_names_from_the_network():
-    from shaftbeam_ros.ros.experiment import _msg_class
+    from shaftbeam_ros.ros.recorder import _msg_class
     with case('security', 'recorder asked to import types named by other participants') \
             as row:
         refused = []
