@@ -40,7 +40,8 @@ import threading
 import time
 
 from common import (BENCH_DIR, dump_json, machine_info, md_table,  # noqa: I100
-                    proc_cpu_seconds, REPO, stop, thread_cpu_pct, thread_cpu_seconds)
+                    node_module, proc_cpu_seconds, REPO, stop, thread_cpu_pct,
+                    thread_cpu_seconds)
 
 NAMES = 4096
 RESULTS = os.path.join(BENCH_DIR, 'results')
@@ -165,7 +166,7 @@ def run_scenario(name, run, domain, pythonpath, duration, log_dir):
     watch = Watch(domain)
     log = open(os.path.join(log_dir, f'flood_{name}{run}_sim.log'), 'w')
     # cwd too: ``python -m`` puts it first on sys.path
-    sim = subprocess.Popen([sys.executable, '-m', 'shaftbeam_ros.ros.sim_node'] + SIM_ARGS,
+    sim = subprocess.Popen([sys.executable, '-m', node_module('sim_node')] + SIM_ARGS,
                            cwd=pythonpath, env=_env(domain, pythonpath), stdout=log,
                            stderr=subprocess.STDOUT, start_new_session=True)
     sender = None

@@ -44,8 +44,8 @@ import sys
 import threading
 import time
 
-from common import (Child, DOMAINS, emit, install_sigint_stop, proc_cpu_seconds,  # noqa: I100
-                    summary)
+from common import (Child, DOMAINS, emit, install_sigint_stop, node_module,  # noqa: I100
+                    proc_cpu_seconds, summary)
 import numpy as np
 
 WIRES = ('msg', 'raw')
@@ -259,7 +259,7 @@ def _probe_against(target_args, mode, n, domain, logdir, name, executor='events'
 
 def sim_args(rate, extra=()):
     """Command line of sim_node in torque mode at the given rate."""
-    return ['python', '-m', 'shaftbeam_ros.ros.sim_node', '--ros-args', '-p',
+    return ['python', '-m', node_module('sim_node'), '--ros-args', '-p',
             f'physics_rate_hz:={rate}', '-p', f'publish_rate_hz:={rate}', '-p',
             'command_mode:=torque', '-p', 'command_timeout:=0.0', *extra]
 

@@ -46,8 +46,9 @@ import threading
 import time
 
 from bench_latency import _probe_against, pong_args, WIRES  # noqa: I100  (bench-local)
-from common import (Child, DOMAINS, emit, install_sigint_stop, proc_cpu_seconds,
-                    read_window, thread_cpu_pct, thread_cpu_seconds, write_window)
+from common import (Child, DOMAINS, emit, install_sigint_stop, node_module,
+                    proc_cpu_seconds, read_window, thread_cpu_pct, thread_cpu_seconds,
+                    write_window)
 import numpy as np
 
 
@@ -144,7 +145,7 @@ def run_loop(duration, domain, logdir, name, rate=1000, executor='events', sim_e
     here = os.path.dirname(os.path.abspath(__file__))
     wfile = os.path.join(logdir, f'window_{name}.txt')
     extra = ['-p', f'executor:={sim_executor}'] if sim_executor else []
-    sim = Child(['python', '-m', 'shaftbeam_ros.ros.sim_node', '--ros-args', '-p',
+    sim = Child(['python', '-m', node_module('sim_node'), '--ros-args', '-p',
                  'lockstep:=true', '-p', f'physics_rate_hz:={rate}', '-p',
                  f'publish_rate_hz:={rate}', '-p', 'command_timeout:=0.0', *extra],
                 domain, os.path.join(logdir, f'{name}_sim.log'))
