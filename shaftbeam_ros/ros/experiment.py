@@ -62,7 +62,7 @@ import yaml
 
 from .experiment_result import command_stats, periods_up_to, summary
 from .recorder import Recorder, STATE_TOPICS
-from .. import interface
+from .. import _validate, interface
 from ..bags import bag_io
 from ..parameters import scenario as scenario_mod
 
@@ -551,9 +551,10 @@ def main(args=None):
     ap.add_argument('--quiet', '-q', action='store_true',
                     help='no progress, no start line, no summary (errors and --json only)')
     ns, ros_args = ap.parse_known_args(args)
-    if not (ns.watchdog > 0.0 and ns.watchdog < float('inf')):
-        print(f'experiment: error: --watchdog must be > 0 s, got {ns.watchdog}',
-              file=sys.stderr)
+    try:
+        _validate.number('--watchdog', ns.watchdog, 's', lo=0.0, lo_open=True)
+    except ValueError as exc:
+        print(f'experiment: error: {exc}', file=sys.stderr)
         return 2
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _on_signal)
