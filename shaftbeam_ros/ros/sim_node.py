@@ -41,14 +41,13 @@ from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import Marker
 
-from . import cdr, diagnostics, node_params, sim_services
+from . import cdr, commands, diagnostics, node_params, sim_services
 from .marker import BeamMarker
 from .realtime_loop import DeadlineSchedule
 from .. import interface
@@ -71,9 +70,6 @@ _TYPES = {'sensor_msgs/msg/JointState': JointState,
 _STATE_TOPICS = ('joint_states', 'beam_root_wrench', 'clock')
 _PR_SET_TIMERSLACK = 29
 GIL_SWITCH_INTERVAL = 2e-4       # [s]
-MAX_WARNED_NAMES = 16            # unknown joint names warned about (then silently ignored)
-MAX_TAKES = 16                   # commands taken per topic and control period, at most
-FALLBACK_MAX_BYTES = 32768       # commands the fast reader declines go to rclpy up to this size
 SERVICE_QUEUE_DEPTH = 1000       # requests a service can hold (a burst must not be dropped)
 
 
@@ -146,9 +142,8 @@ class SimNode(Node):
         self._publish_clock = v['publish_clock'] or self._lockstep or self._rtf != 1.0
         self._clock_ns, self._clock_slot = round(NS_PER_S / v['clock_rate_hz']), None
         self._latest = None                       # accepted command waiting for its period
-        self._warned_names = set()                # unknown joint names warned about
-        self._warned_keys = set()                 # other warn-once messages given
-        self._names_capped = False                # MAX_WARNED_NAMES reached
+        self.commands = commands.CommandReader(self.get_logger(), self.node_counts,
+                                               lambda: self.sim.config.command_mode)
         spp = self.sim.config.steps_per_period
         self.schedule = DeadlineSchedule(spp * NS_PER_S / self.sim.config.physics_rate_hz,
                                          spp, self._rtf, v['max_catchup_steps'])
@@ -177,7 +172,7 @@ class SimNode(Node):
             for topic, handler in (('joint_command', self._on_joint_command),
                                    ('motor_command', self._on_motor_command)))
         self._take_lock = threading.Lock()
-        self._polled = () if self._lockstep else self._poll_from_loop(cmd_subs)
+        self._polled = () if self._lockstep else commands.take_from_executor(self, cmd_subs)
         srv_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=SERVICE_QUEUE_DEPTH,
                              reliability=ReliabilityPolicy.RELIABLE)
         for name, callback in (('~/reset', self._on_reset), ('~/pause', self._on_pause),
@@ -235,53 +230,9 @@ class SimNode(Node):
             self._thread.start()
 
     # ------------------------------------------------------------------ helpers
-    def _poll_from_loop(self, subs):
-        """
-        Take the command subscriptions away from the executor: the loop thread reads them.
-
-        In real time a command only matters at the next deadline, so the loop takes what
-        arrived when it wakes, instead of the executor waking (and taking the GIL) for every
-        command: at 1 kHz that is most of the node's CPU.  The subscriptions stay the node's
-        (same graph, topics and QoS); rclpy's Node keeps the list executors read in
-        ``_subscriptions``.  With an rclpy that does not, the executor keeps them (the node
-        works the same, at a higher CPU cost).
-        """
-        held = getattr(self, '_subscriptions', None)
-        if not isinstance(held, list) or not all(sub in held for sub, _ in subs):
-            return ()
-        for sub, _ in subs:
-            held.remove(sub)
-        # at most depth + 1 (<= MAX_TAKES + 1) takes per call: a flood cannot keep the loop
-        # there, and a keep-last queue of depth holds no more than that when the call starts
-        return tuple((sub, handler, min(sub.qos_profile.depth, MAX_TAKES) + 1)
-                     for sub, handler in subs)
-
     def _drain_commands(self):
-        """
-        Take the commands that arrived since the last call; act on the newest (polled mode).
-
-        Only the newest command matters at the next deadline, so only the newest one taken
-        (by receive time, across both topics) is read; the others are counted
-        ``superseded`` unread.  The cost per call is bounded whatever the commands' size or
-        number: at most ``limit`` takes per topic and one reading.
-        """
-        newest, newest_t, taken = None, 0, 0
-        with self._take_lock:
-            for sub, handler, limit in self._polled:
-                for _ in range(limit):
-                    with sub.handle:
-                        got = sub.handle.take_message(sub.msg_type, sub.raw)
-                    if got is None:
-                        break
-                    taken += 1
-                    info = got[1] if isinstance(got[1], dict) else {}
-                    t = info.get('received_timestamp') or 0
-                    if newest is None or t >= newest_t:
-                        newest, newest_t = (handler, got[0]), t
-            if taken > 1:
-                self.node_counts['superseded'] += taken - 1
-            if newest is not None:
-                newest[0](newest[1])
+        """Act on the newest command taken since the last call (polled mode; see commands)."""
+        commands.drain(self._polled, self._take_lock, self.node_counts)
 
     def destroy_node(self):
         """Stop the loop thread, restore the GIL switch interval, destroy the node."""
@@ -344,95 +295,17 @@ class SimNode(Node):
         self._publish_state(vals, stamp)
 
     # ----------------------------------------------------------------- commands
-    def _decode(self, data, msg_type):
-        """Deserialise raw bytes with rclpy (the fallback of the fast readers); None if bad."""
-        data = cdr.strip_padding(data)    # rclpy ignores the padding count: only its bytes
-        if len(data) > FALLBACK_MAX_BYTES:
-            # rclpy's cost grows with the entries (~0.1 us each): not in the loop thread
-            self.node_counts['too_large'] += 1
-            self._warn_once('too-large', f'{msg_type.__name__} command of {len(data)} bytes '
-                                         'that the fast reader cannot read (more than '
-                                         f'{cdr.MAX_ITEMS} entries, not little-endian '
-                                         'XCDR1, ...) and longer than '
-                                         f'{FALLBACK_MAX_BYTES} bytes: ignored; further '
-                                         'ones counted in diagnostics')
-            return None
-        try:
-            return deserialize_message(data, msg_type)
-        except Exception:           # noqa: B902 - rclpy raises plain exceptions on bad CDR
-            self.node_counts['malformed'] += 1
-            self._warn_once('malformed', f'undecodable {msg_type.__name__} command '
-                                         f'({len(data)} bytes): ignored; further ones '
-                                         'counted in diagnostics')
-            return None
-
     def _on_joint_command(self, msg):
         """Take a joint_command: CDR bytes from the raw subscription, or a JointState."""
-        cmd = None
-        if isinstance(msg, (bytes, bytearray)):
-            cmd = cdr.read_joint_command(msg)
-            if cmd is None:
-                msg = self._decode(msg, JointState)
-                if msg is None:
-                    return
-        if cmd is None:
-            cmd = cdr.joint_command_from(msg.name, msg.position, msg.effort)
-        if cmd.motor < 0:
-            self.node_counts['missing_motor'] += 1
-            more = f' and {cmd.count - len(cmd.names)} more' if cmd.count > len(cmd.names) \
-                else ''
-            self._warn_once('no-motor', f"joint_command without an entry named 'motor' "
-                                        f'(names {list(cmd.names)}{more}): ignored')
-            return
-        if not self._names_capped:
-            for other in cmd.names:
-                if other != 'motor':
-                    self._warn_unknown_name(other)
-        mode = self.sim.config.command_mode
-        field = 'position' if mode == 'position' else 'effort'
-        value = cmd.position if field == 'position' else cmd.effort
-        if value is None:
-            self.node_counts['missing_field'] += 1
-            self._warn_once('field-' + field, f"joint_command has no {field} for 'motor' "
-                                              f'({mode} mode): ignored')
-            return
-        self._command(value)
+        value = self.commands.joint_command(msg)
+        if value is not None:
+            self._command(value)
 
     def _on_motor_command(self, msg):
         """Take a motor_command: CDR bytes from the raw subscription, or a Float64."""
-        if isinstance(msg, (bytes, bytearray)):
-            value = cdr.read_float64(msg)
-            if value is None:
-                msg = self._decode(msg, Float64)
-                if msg is None:
-                    return
-                value = msg.data
-        else:
-            value = msg.data
-        self._command(value)
-
-    def _warn_unknown_name(self, name):
-        """
-        Warn once per unknown joint name, for the first MAX_WARNED_NAMES names only.
-
-        Its own set (the warn-once keys do not take its places); the name after the last
-        one warned gets one line saying that further names are not warned.
-        """
-        if name in self._warned_names or self._names_capped:
-            return
-        if len(self._warned_names) == MAX_WARNED_NAMES:
-            self._names_capped = True  # a controller inventing names cannot grow memory/log
-            self.get_logger().warning(f'{MAX_WARNED_NAMES} different unknown joint_command '
-                                      'names warned about: further names not warned')
-            return
-        self._warned_names.add(name)
-        self.get_logger().warning(f'joint_command entry {name[:80]!r} ignored (only '
-                                  "'motor' is commanded)")
-
-    def _warn_once(self, key, text):
-        if key not in self._warned_keys:
-            self._warned_keys.add(key)
-            self.get_logger().warning(text)
+        value = self.commands.motor_command(msg)
+        if value is not None:
+            self._command(value)
 
     def _command(self, value):
         with self.lock:
@@ -451,8 +324,9 @@ class SimNode(Node):
                 vals = self.sim.advance_period().tolist()
                 stamp = self.sim.sim_time_ns
         if not ok:
-            self._warn_once('reject-' + reason, f'command {value!r} rejected ({reason}); '
-                                                'further ones counted in diagnostics')
+            self.commands.warn_once('reject-' + reason,
+                                    f'command {value!r} rejected ({reason}); further ones '
+                                    'counted in diagnostics')
             return
         self._publish_state(vals, stamp)
 
