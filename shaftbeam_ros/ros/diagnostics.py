@@ -27,6 +27,7 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
 from .realtime_loop import percentiles_us
+from ..physics import model_fidelity
 from ..sim.simulator import NS_PER_S
 
 HARDWARE_ID = 'shaftbeam_ros simulated rig'
@@ -192,3 +193,45 @@ def rig_array(node_name, kv, snap, overruns, paused, position_timeout_warn=False
     t_ns = snap['t_ns']
     arr.header.stamp = Time(sec=t_ns // NS_PER_S, nanosec=t_ns % NS_PER_S)
     return arr
+
+
+def startup_lines(c, config_path, lockstep, rtf):
+    """
+    Return what sim_node says at start: the rig, the model and its fidelity, the options.
+
+    Parameters
+    ----------
+    c : shaftbeam_ros.sim.config.SimConfig
+        The configuration the node runs.
+    config_path : str
+        The preset or parameter file it came from.
+    lockstep : bool
+        Lockstep mode.
+    rtf : float
+        The real-time factor [-] (real-time mode).
+
+    Returns
+    -------
+    list of str
+        Log lines, in order.
+
+    """
+    p = c.params
+    lines = [
+        f'preset {config_path}: K = {p.K:g}, mu_b = {p.mu_b:g}, mu_s = {p.mu_s:g}, '
+        f'Omega = {p.omega_ref:g} rad/s; {c.command_mode} mode, physics '
+        f'{c.physics_rate_hz} Hz, control {c.publish_rate_hz:g} Hz, '
+        + ('lockstep' if lockstep else f'realtime_factor {rtf:g}')]
+    lines += model_fidelity.model_summary(p, c.shaft_modes, c.beam_modes, c.model_basis,
+                                          c.command_mode)
+    options = [name for name, on in (
+        ('centrifugal stiffening', c.centrifugal_stiffening),
+        (f'encoders {c.sensor_encoder_counts_per_rev} counts/rev',
+         c.sensor_encoder_counts_per_rev),
+        ('strain-gauge noise/bias', c.sensor_moment_noise_std or c.sensor_moment_bias
+         or c.sensor_shear_noise_std or c.sensor_shear_bias),
+        (f'sensor latency {c.sensor_latency_steps} steps', c.sensor_latency_steps),
+        (f'DC motor {c.motor}', c.motor is not None)) if on]
+    if options:
+        lines.append('hardware options: ' + '; '.join(options))
+    return lines

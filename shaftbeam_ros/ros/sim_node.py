@@ -53,7 +53,6 @@ from .realtime_loop import DeadlineSchedule
 from .. import interface
 from ..interface import BEAM_ROOT_FRAME, JOINT_NAMES
 from ..parameters.schema import PresetError
-from ..physics import model_fidelity
 from ..sim.simulator import NS_PER_S, Simulator
 
 TOPICS = tuple(interface.PUBLISHED)
@@ -197,26 +196,8 @@ class SimNode(Node):
         self.add_on_set_parameters_callback(
             node_params.make_on_set_callback(lambda: self.values, self._apply_parameters))
 
-        c = config
-        p = c.params
-        self.get_logger().info(
-            f'preset {self.config_path}: K = {p.K:g}, mu_b = {p.mu_b:g}, mu_s = {p.mu_s:g}, '
-            f'Omega = {p.omega_ref:g} rad/s; {c.command_mode} mode, physics '
-            f'{c.physics_rate_hz} Hz, control {c.publish_rate_hz:g} Hz, '
-            + ('lockstep' if self._lockstep else f'realtime_factor {self._rtf:g}'))
-        for line in model_fidelity.model_summary(p, c.shaft_modes, c.beam_modes,
-                                                 c.model_basis, c.command_mode):
+        for line in diagnostics.startup_lines(config, self.config_path, self._lockstep, self._rtf):
             self.get_logger().info(line)
-        options = [name for name, on in (
-            ('centrifugal stiffening', c.centrifugal_stiffening),
-            (f'encoders {c.sensor_encoder_counts_per_rev} counts/rev',
-             c.sensor_encoder_counts_per_rev),
-            ('strain-gauge noise/bias', c.sensor_moment_noise_std or c.sensor_moment_bias
-             or c.sensor_shear_noise_std or c.sensor_shear_bias),
-            (f'sensor latency {c.sensor_latency_steps} steps', c.sensor_latency_steps),
-            (f'DC motor {c.motor}', c.motor is not None)) if on]
-        if options:
-            self.get_logger().info('hardware options: ' + '; '.join(options))
         if ignored:
             self.get_logger().warning(f'ignored parameters (not sim_node parameters): '
                                       f'{", ".join(ignored)}')
