@@ -48,7 +48,6 @@ import json
 import os
 import shutil
 import signal
-import subprocess
 import sys
 import tempfile
 import threading
@@ -58,18 +57,16 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
-import yaml
 
+from . import controller_child
 from .experiment_result import command_stats, periods_up_to, summary
 from .recorder import Recorder, STATE_TOPICS
-from .. import _validate, interface
+from .. import _validate
 from ..bags import bag_io
 from ..parameters import scenario as scenario_mod
 
-_INTEGER_PARAMS = {'qos_depth'}
 DEFAULT_WATCHDOG = 5.0            # [s] without a new joint_states before the run is failed
 CONNECT_TIMEOUT = 60.0            # [s] for the controller to be matched with the graph
-CONTROLLER_STOP_TIMEOUT = 5.0     # [s] after SIGTERM before the controller is killed
 DRAIN_TIMEOUT = 20.0              # [s] for the recorder to receive what was published
 
 #: Set by SIGINT / SIGTERM: the run stops in order whatever it is doing.
@@ -86,31 +83,6 @@ def _on_signal(signum, frame):
 def _hurry():
     """Return True after a second signal: skip the waits for the last messages."""
     return len(_SIGNALS) >= 2
-
-
-def _controller_params_file(scn, folder):
-    params = {}
-    for k, v in scn.controller_parameters.items():
-        if isinstance(v, (dict, list)) and k == 'sequence':
-            v = json.dumps(v)
-        elif isinstance(v, int) and not isinstance(v, bool) and k not in _INTEGER_PARAMS:
-            v = float(v)
-        params[k] = v
-    params['command_mode'] = scn.command_mode
-    params['qos_reliability'] = scn.controller_qos_reliability
-    path = os.path.join(folder, 'controller.yaml')
-    with open(path, 'w', encoding='utf-8') as f:
-        yaml.safe_dump({scn.controller: {'ros__parameters': params}}, f)
-    return path
-
-
-def _die_with_parent():
-    """In the child: get SIGTERM when the experiment process dies (Linux)."""
-    try:
-        import ctypes
-        ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, 15)    # PR_SET_PDEATHSIG, SIGTERM
-    except (OSError, AttributeError):
-        pass
 
 
 def _wait(cond, timeout, alive=lambda: True, stoppable=True):
@@ -209,13 +181,7 @@ class _Experiment:
     def _start_controller(self, log):
         scn = self.scn
         self.tmp = tempfile.mkdtemp(prefix='shaftbeam_exp_')
-        cmd = [sys.executable, '-m', interface.CONTROLLER_MODULES[scn.controller],
-               '--ros-args', '--params-file', _controller_params_file(scn, self.tmp)]
-        # own session: a Ctrl-C in the terminal reaches this process only, which then
-        # stops the controller in order (after the sim)
-        self.proc = proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True,
-                                            preexec_fn=_die_with_parent,
-                                            start_new_session=True)
+        self.proc = proc = controller_child.spawn(scn, self.tmp)
         rec = self.recorder
         wrench = scn.controller == 'shear_feedback_controller' and \
             scn.controller_parameters.get('shear_source', 'wrench') == 'wrench'
@@ -396,23 +362,11 @@ class _Experiment:
             _wait(answered, 3.0, stoppable=False)
         if self.trigger != 'state':
             rec.close_commands()          # timer commands after the sim stopped: not recorded
-        if proc.poll() is None:
-            # SIGTERM, not SIGINT: the controllers treat both alike, but a controller still
-            # starting (no handler yet) dies silently on SIGTERM, with a traceback on SIGINT
-            proc.send_signal(signal.SIGTERM)
-        try:
-            out, _ = proc.communicate(timeout=CONTROLLER_STOP_TIMEOUT)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            out, _ = proc.communicate()
+        code, killed, published = controller_child.stop(proc)
+        if killed:
             self.result['controller_killed'] = True
-        self.result['controller_exit_code'] = proc.returncode
-        for line in (out or '').splitlines():
-            if line.startswith('{') and '"published"' in line:
-                try:
-                    self.published.update(json.loads(line)['published'])
-                except (ValueError, KeyError, TypeError):
-                    pass
+        self.result['controller_exit_code'] = code
+        self.published.update(published)
 
     def _published(self):
         out = dict(self.published)
