@@ -1,0 +1,359 @@
+# Copyright 2026 shaftbeam_ros contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+A control law written once, as plain Python (no ROS): the :class:`Law` protocol.
+
+A law is called once per control period with the time of the measurement and the rig's
+state, and returns the command for the period that starts then::
+
+    law.reset()                       # back to the state of a fresh law
+    u = law.update(t, state)          # t [s]; state: RigState (SI); u: rad or N m
+
+``update`` returns NaN when it refuses the sample (an input it uses is missing, not finite
+or out of range): then no command is sent and the law's state is left as it was, so the
+next valid sample gets the command a fresh law given only the valid samples would give.
+
+The same object runs in three places, with the same timing (the command computed from the
+state at t_k is held over [t_k, t_k+1)):
+
+- over topics: the controller nodes (:mod:`shaftbeam_ros.ros.controllers`) fill a
+  :class:`RigState` from ``joint_states`` / ``beam_root_wrench`` and publish the command;
+- offline: :func:`shaftbeam_ros.sim.closed_loop.run` steps the simulator core period by
+  period with it (no DDS, >= 100,000 periods/s);
+- inside sim_node (no DDS): :meth:`RigState.set_outputs` takes the simulator's output row
+  list (:data:`shaftbeam_ros.sim.core.OUTPUT_ROWS` order) as it is.
+
+Shipped laws: :class:`StepLaw` (the command sequence itself, open loop), :class:`PdLaw`
+(motor-angle PD, torque mode) and :class:`ShearLaw` (root-shear feedback, position or
+torque mode; the discrete filter of :class:`shaftbeam_ros.control.laws.ShearFeedbackLaw`).
+Each follows a :class:`~shaftbeam_ros.control.trajectory.Trajectory` whose time starts at
+the first sample that got a command (``sequence_start``).
+"""
+
+import math
+from typing import Protocol, runtime_checkable
+
+from .laws import MAX_INPUT, ShearFeedbackLaw, ShearGains
+from .trajectory import Trajectory
+
+NAN = math.nan
+
+#: Fields of :class:`RigState` filled from joint_states, in the order of the simulator's
+#: output rows (positions, velocities, efforts of motor, disk, shaft_twist, beam_tip).
+JOINT_FIELDS = ('theta_m', 'theta_d', 'psi', 'tip',
+                'theta_m_dot', 'theta_d_dot', 'psi_dot', 'tip_dot',
+                'motor_torque', 'root_moment', 'shaft_torque', 'root_shear')
+
+
+def stamp_seconds(sec, nanosec):
+    """
+    Return the time of a stamp [s], computed the one way every caller uses.
+
+    Parameters
+    ----------
+    sec, nanosec : int
+        ``builtin_interfaces/Time`` fields (or ``divmod(t_ns, 10**9)``).
+
+    Returns
+    -------
+    float
+        ``sec + 1e-9 * nanosec``.
+
+    """
+    return sec + 1e-9 * nanosec
+
+
+class RigState:
+    """
+    The rig's measured state at one instant, SI; NaN where a value was not received.
+
+    Attributes
+    ----------
+    theta_m, theta_d : float
+        Motor and disk angles [rad].
+    psi : float
+        Shaft twist at the disk [rad].
+    tip : float
+        Beam tip deflection [m].
+    theta_m_dot, theta_d_dot, psi_dot : float
+        Their rates [rad/s].
+    tip_dot : float
+        Tip deflection rate [m/s].
+    motor_torque, root_moment, shaft_torque : float
+        joint_states efforts [N m] (docs/interface.md).
+    root_shear : float
+        Beam root shear force F_y from joint_states (effort of beam_tip) [N].
+    wrench_shear : float
+        The same force from ``beam_root_wrench`` (force.y) [N]; NaN when none came.
+
+    """
+
+    __slots__ = JOINT_FIELDS + ('wrench_shear',)
+
+    def __init__(self, outputs=None, wrench_shear=NAN):
+        if outputs is None:
+            outputs = (NAN,) * 12
+        self.set_outputs(outputs)
+        self.wrench_shear = wrench_shear
+
+    def set_outputs(self, y):
+        """
+        Fill the joint_states fields from an output row sequence (12 or more values).
+
+        Parameters
+        ----------
+        y : sequence of float
+            :data:`shaftbeam_ros.sim.core.OUTPUT_ROWS` order (extra rows ignored): what
+            ``Simulator.y.tolist()`` gives, or joint_states' position + velocity + effort.
+
+        """
+        (self.theta_m, self.theta_d, self.psi, self.tip, self.theta_m_dot, self.theta_d_dot,
+         self.psi_dot, self.tip_dot, self.motor_torque, self.root_moment, self.shaft_torque,
+         self.root_shear) = y[:12]
+
+    def as_dict(self):
+        """Return the fields as a dict (for logs and tests)."""
+        return {k: getattr(self, k) for k in self.__slots__}
+
+    def __repr__(self):
+        """Show the fields."""
+        return 'RigState(' + ', '.join(f'{k}={v!r}' for k, v in self.as_dict().items()) + ')'
+
+
+@runtime_checkable
+class Law(Protocol):
+    """
+    What a control law offers: ``reset()`` and ``update(t, state) -> command``.
+
+    Attributes
+    ----------
+    mode : str
+        'position' (the command is the servo reference theta_ref [rad]) or 'torque' (the
+        motor torque [N m]).
+    needs_wrench : bool
+        True when :meth:`update` reads ``state.wrench_shear``: a node then pairs each
+        joint_states with the beam_root_wrench of the same stamp.
+
+    """
+
+    mode: str
+    needs_wrench: bool
+
+    def reset(self):
+        """Go back to the state of a freshly built law."""
+
+    def update(self, t, state):
+        """Return the command for the period starting at t [s] (NaN: refused, no change)."""
+
+
+class _Sequenced:
+    """The target sequence and its start (the stamp of the first sample commanded)."""
+
+    needs_wrench = False
+
+    def __init__(self, trajectory, mode):
+        if mode not in ('position', 'torque'):
+            raise ValueError(f"mode must be 'position' or 'torque', got {mode!r}")
+        if trajectory is None:
+            trajectory = Trajectory()
+        if not isinstance(trajectory, Trajectory):
+            raise TypeError(f'trajectory must be a Trajectory, got {type(trajectory).__name__}')
+        self.trajectory = trajectory
+        self.mode = mode
+        self.refused = 0
+        self.sequence_start = None
+
+    def reset(self):
+        """Forget the sequence start (the next commanded sample starts the sequence)."""
+        self.sequence_start = None
+
+    def _target(self, t):
+        """Return (t0 candidate, target, target rate) for time t, or None if t is unusable."""
+        try:
+            t = float(t)
+        except (TypeError, ValueError, OverflowError):
+            return None
+        if not math.isfinite(t):
+            return None
+        t0 = t if self.sequence_start is None else self.sequence_start
+        target, rate = self.trajectory.evaluate(t - t0)
+        return t0, target, rate
+
+
+class StepLaw(_Sequenced):
+    """
+    The command sequence itself (open loop; the paper's servo step).
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        The sequence (rad or N m); its time starts at the first sample.
+    mode : {'position', 'torque'}
+        What the value is.
+
+    """
+
+    def __init__(self, trajectory, mode='position'):
+        super().__init__(trajectory, mode)
+
+    def update(self, t, state):
+        """Return the sequence value at t (NaN if t is not a finite time)."""
+        got = self._target(t)
+        if got is None:
+            self.refused += 1
+            return NAN
+        self.sequence_start = got[0]
+        return got[1]
+
+
+def _usable(v):
+    """Return v as a float if it is a law input (finite, |v| <= MAX_INPUT), else None."""
+    if type(v) is not float:
+        try:
+            v = float(v)
+        except (TypeError, ValueError, OverflowError):
+            return None
+    return v if -MAX_INPUT <= v <= MAX_INPUT else None
+
+
+class ShearLaw(_Sequenced):
+    """
+    Root-shear feedback on top of the target (position mode) or of a PD (torque mode).
+
+    position: theta_ref = theta_t + k_f F_y + k_r dF_y/dt  [rad];
+    torque:   tau_m = k_p (theta_t - theta_m) + k_d (theta_t' - theta_m') + k_f F_y
+    + k_r dF_y/dt  [N m].
+
+    dF_y/dt is the dirty derivative s / (T_f s + 1), stepped exactly between accepted
+    samples with the last F held (z <- e z + (1 - e) F_prev, e = exp(-dt / T_f), dt < 0
+    counted as 0; z starts at the first accepted F): the arithmetic, bounds and refusals of
+    :class:`shaftbeam_ros.control.laws.ShearFeedbackLaw`, bit for bit
+    (test/test_closed_loop.py), in one call per period.  A sample is refused (NaN, state
+    unchanged, :attr:`refused` + 1) when t is not finite or an input the mode uses (F_y,
+    theta_t; in torque mode also theta_t', theta_m, theta_m_dot) is not a finite number
+    within +/-MAX_INPUT.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        Target theta_t [rad] (its rate is theta_t').
+    gains : ShearGains
+        k_f, k_r, rate_filter, k_p, k_d (SI); bounds of
+        :class:`~shaftbeam_ros.control.laws.ShearFeedbackLaw` (|gain| <= MAX_GAIN, T_f >=
+        MIN_RATE_FILTER).
+    mode : {'position', 'torque'}
+        What the command is.
+    limit : float, optional
+        |command| saturation (rad or N m); None, <= 0 or inf: none.
+    source : {'wrench', 'joint_states'}
+        F_y from ``state.wrench_shear`` (beam_root_wrench) or ``state.root_shear``.
+
+    Attributes
+    ----------
+    shear_rate : float
+        dF_y/dt of the last accepted sample [N/s].
+
+    """
+
+    def __init__(self, trajectory, gains=None, mode='position', limit=None, source='wrench'):
+        super().__init__(trajectory, mode)
+        if source not in ('wrench', 'joint_states'):
+            raise ValueError(f'source must be wrench or joint_states, got {source!r}')
+        self.source = source
+        self.needs_wrench = source == 'wrench'
+        # the running law's checks of the gains and the limit (raise ValueError)
+        ref = ShearFeedbackLaw(ShearGains() if gains is None else gains, mode, limit)
+        self.gains, self.limit = ref.gains, ref.limit
+        g = self.gains
+        self._k = (g.k_f, g.k_r, g.rate_filter, g.k_p, g.k_d)
+        self.reset()
+
+    def reset(self):
+        """Forget the sequence start and the rate filter."""
+        super().reset()
+        self._filt = self._filt_in = self._t = None
+        self.shear_rate = 0.0
+
+    def _shear(self, state):
+        return state.wrench_shear if self.needs_wrench else state.root_shear
+
+    def update(self, t, state):
+        """Return theta_ref [rad] or tau_m [N m] for the period from t (NaN: refused)."""
+        got = self._target(t)
+        shear = _usable(self._shear(state))
+        if got is None or shear is None:
+            self.refused += 1
+            return NAN
+        t = float(t)
+        t0, target, target_rate = got
+        target = _usable(target)
+        k_f, k_r, tf, k_p, k_d = self._k
+        if self.mode == 'torque':
+            target_rate = _usable(target_rate)
+            theta = _usable(state.theta_m)
+            theta_dot = _usable(state.theta_m_dot)
+            if target is None or target_rate is None or theta is None or theta_dot is None:
+                self.refused += 1
+                return NAN
+        elif target is None:
+            self.refused += 1
+            return NAN
+        if self._filt is None:
+            filt = shear
+        else:
+            x = -max(t - self._t, 0.0) / tf        # -inf when dt overflows: e = 0
+            filt = math.exp(x) * self._filt - math.expm1(x) * self._filt_in
+        rate = (shear - filt) / tf
+        fb = k_f * shear + k_r * rate
+        if self.mode == 'position':
+            u = target + fb
+        else:
+            u = k_p * (target - theta) + k_d * (target_rate - theta_dot) + fb
+        if not math.isfinite(u):               # unreachable within the bounds
+            self.refused += 1
+            return NAN
+        self._filt, self._filt_in, self._t, self.shear_rate = filt, shear, t, rate
+        self.sequence_start = t0
+        lim = self.limit
+        if lim is not None:
+            u = min(max(u, -lim), lim)
+        return u
+
+
+class PdLaw(ShearLaw):
+    """
+    Motor-angle PD (torque mode): tau_m = k_p (theta_t - theta_m) + k_d (theta_t' - theta_m').
+
+    Memoryless (the shear terms of :class:`ShearLaw` with k_f = k_r = 0 and F_y = 0).
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        Target theta_t [rad].
+    k_p : float
+        Proportional gain [N m/rad].
+    k_d : float
+        Derivative gain [N m s/rad].
+    limit : float, optional
+        |torque| saturation [N m]; None or <= 0: none.
+
+    """
+
+    def __init__(self, trajectory, k_p=1.0, k_d=0.1, limit=None):
+        super().__init__(trajectory, ShearGains(k_p=k_p, k_d=k_d), 'torque', limit,
+                         'joint_states')
+
+    def _shear(self, state):
+        return 0.0
