@@ -55,7 +55,7 @@ class Harness:
         self.stop = threading.Event()
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
-        wrench = isinstance(self.ctrl, ShearFeedbackController)
+        wrench = self.ctrl.needs_wrench     # subscribed only when its law reads it
         self.wait(lambda: self.js.get_subscription_count() >= 1 and
                   self.sub.get_publisher_count() >= 1 and
                   (not wrench or self.wr.get_subscription_count() >= 1))

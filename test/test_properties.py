@@ -481,6 +481,10 @@ class Capture:
         self.msgs = []
 
     def publish(self, msg):
+        if isinstance(msg, (bytes, bytearray)):      # the nodes publish CDR bytes
+            from rclpy.serialization import deserialize_message
+            from sensor_msgs.msg import JointState
+            msg = deserialize_message(bytes(msg), JointState)
         self.msgs.append(msg)
 
 

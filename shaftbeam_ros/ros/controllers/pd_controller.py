@@ -17,18 +17,17 @@ pd_controller: motor-angle PD loop for the torque mode, as a lab starts on the r
 
 tau_m = k_p (theta_t - theta_m) + k_d (theta_t' - theta_m'), saturated at torque_limit;
 theta_m and theta_m' from ``joint_states`` ('motor'), theta_t from the target sequence
-(parameters of :class:`shaftbeam_ros.ros.controllers.step_commander.CommandNode`).  Publishes the
-torque on
-``joint_command`` (effort).  ``shaftbeam_ros.control.laws.pd_gains`` gives k_p, k_d placing the
-rigid motion at a chosen (omega, zeta).  A state without a finite 'motor' position and
+(parameters of :class:`shaftbeam_ros.ros.controllers.base.CommandNode`).  Publishes the torque
+on ``joint_command`` (effort); the law is :class:`shaftbeam_ros.control.law.PdLaw`.
+``shaftbeam_ros.control.laws.pd_gains`` gives k_p, k_d placing the rigid motion at a chosen (omega, zeta).  A state without a finite 'motor' position and
 velocity (within ``shaftbeam_ros.control.laws.MAX_INPUT``) gets no command and is counted in
 ``refused``; the law is memoryless, so the next valid state gets exactly its PD torque.
 """
 
 import sys
 
-from .step_commander import CommandNode, describe, run
-from ...control.laws import ShearFeedbackLaw, ShearGains
+from .base import CommandNode, describe, run
+from ...control.law import PdLaw
 
 
 class PdController(CommandNode):
@@ -43,17 +42,10 @@ class PdController(CommandNode):
         g = self.get_parameter
         if self.mode != 'torque':
             raise ValueError('pd_controller commands a torque: set command_mode to torque')
-        self.law = ShearFeedbackLaw(ShearGains(k_p=g('kp').value, k_d=g('kd').value),
-                                    'torque', g('torque_limit').value)
+        self.law = PdLaw(self.trajectory, g('kp').value, g('kd').value,
+                         g('torque_limit').value)
         self.get_logger().info(f"PD k_p = {g('kp').value:g} N m/rad, k_d = "
                                f"{g('kd').value:g} N m s/rad, trigger {self.trigger}")
-
-    def compute(self, t, target, target_rate):
-        """Return the PD torque [N m]."""
-        if self.state is None:
-            return None
-        return self.law.update(t, 0.0, target, target_rate, self.joint('motor'),
-                               self.joint('motor', 'velocity'))
 
 
 def main(args=None):

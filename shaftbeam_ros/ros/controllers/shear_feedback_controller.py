@@ -30,13 +30,15 @@ settles on theta_t.  Gains, their choice and the closed-loop eigenvalues:
 (joint_states, beam_root_wrench) pair of the same stamp.  A pair whose shear (or, in torque
 mode, motor position / velocity) is missing, not finite or beyond
 ``shaftbeam_ros.control.laws.MAX_INPUT`` gets no command, is counted in ``refused`` and leaves
-the rate filter as it was (:class:`shaftbeam_ros.control.laws.ShearFeedbackLaw`).
+the rate filter as it was.  The law is :class:`shaftbeam_ros.control.law.ShearLaw` (the same
+object runs offline: :func:`shaftbeam_ros.sim.closed_loop.run`).
 """
 
 import sys
 
-from .step_commander import CommandNode, describe, run
-from ...control.laws import ShearFeedbackLaw, ShearGains
+from .base import CommandNode, describe, run
+from ...control.law import ShearLaw
+from ...control.laws import ShearGains
 
 
 class ShearFeedbackController(CommandNode):
@@ -64,32 +66,12 @@ class ShearFeedbackController(CommandNode):
         gains = ShearGains(k_f=g('k_f').value, k_r=g('k_r').value,
                            rate_filter=g('rate_filter').value, k_p=g('kp').value,
                            k_d=g('kd').value)
-        self.law = ShearFeedbackLaw(gains, self.mode, g('command_limit').value)
+        self.law = ShearLaw(self.trajectory, gains, self.mode, g('command_limit').value,
+                            self.source)
         self.get_logger().info(
             f'{self.mode} mode: k_f = {gains.k_f:g}, k_r = {gains.k_r:g}, T_f = '
             f'{gains.rate_filter:g} s, k_p = {gains.k_p:g}, k_d = {gains.k_d:g}; shear from '
             f'{self.source}')
-
-    @property
-    def needs_wrench(self):
-        """Wait for beam_root_wrench when it is the shear source."""
-        try:
-            return self.get_parameter('shear_source').value == 'wrench'
-        except Exception:      # noqa: B902 - before the parameter exists
-            return True
-
-    def compute(self, t, target, target_rate):
-        """Return theta_ref [rad] or the motor torque [N m]."""
-        if self.state is None:
-            return None
-        if self.source == 'wrench':
-            if self.wrench is None:        # timer trigger: no wrench yet
-                return None
-            shear = float(self.wrench.wrench.force.y)
-        else:
-            shear = self.joint('beam_tip', 'effort')
-        return self.law.update(t, shear, target, target_rate, self.joint('motor'),
-                               self.joint('motor', 'velocity'))
 
 
 def main(args=None):
