@@ -159,7 +159,7 @@ def _run_simulator(sim, law, periods):
     state = RigState()
     update, check, hold, advance = law.update, sim.check_command, sim.hold, sim.advance_period
     isfinite = math.isfinite
-    rate, spp = sim.config.physics_rate_hz, sim.config.steps_per_period
+    rate = sim.config.physics_rate_hz
     y = sim.y
     for k in range(periods + 1):
         vals = y.tolist()
@@ -183,7 +183,7 @@ def _run_simulator(sim, law, periods):
 
 def _run_lti(sim, law, periods):
     """
-    The same loop for the linear model without sensors, without the Simulator's calls.
+    Run the same loop for the linear model without sensors, without the Simulator's calls.
 
     Each period does what ``Simulator.check_command``, ``hold`` and ``step`` do on that
     path, in the same floating-point operations (x+ = [Ad | Bd] [x; u], y = C_si [x; u],
