@@ -118,7 +118,7 @@ class Scripted:
 def test_lean_loop_equals_the_simulator_bit_for_bit(case):
     p = paper_params(K=1.0, omega_ref=40.0, beam_length=0.5, inertia_ref=0.01,
                      jm_ratio=0.5)
-    kw = dict(params=p, servo_omega_c=12.0, command_timeout=0.05, position_limit=1.0)
+    kw = {'params': p, 'servo_omega_c': 12.0, 'command_timeout': 0.05, 'position_limit': 1.0}
     if case == 'position_clamp':
         cfg, vals = SimConfig(**kw), [0.3, 2.0, -5.0, lambda t, s: 0.1 - 0.05 * s.root_shear]
     elif case == 'position_reject_watchdog':

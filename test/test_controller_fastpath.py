@@ -26,21 +26,18 @@ controller written the documented way (subclass + compute()) on the same path.
 import math
 import struct
 
+from geometry_msgs.msg import WrenchStamped
 from hypothesis import given, HealthCheck, settings, strategies as st
 import pytest
-
-pytest.importorskip('rclpy')
-
-from geometry_msgs.msg import WrenchStamped  # noqa: E402
-import rclpy  # noqa: E402
-from rclpy.context import Context  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
-from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-from shaftbeam_ros.interface import JOINT_NAMES  # noqa: E402
-from shaftbeam_ros.ros import cdr  # noqa: E402
-from shaftbeam_ros.ros.controllers import wire  # noqa: E402
-from shaftbeam_ros.ros.controllers.base import CommandNode  # noqa: E402
+import rclpy
+from rclpy.context import Context
+from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
+from shaftbeam_ros.interface import JOINT_NAMES
+from shaftbeam_ros.ros import cdr
+from shaftbeam_ros.ros.controllers import wire
+from shaftbeam_ros.ros.controllers.base import CommandNode
 
 SETTINGS = settings(max_examples=80, deadline=None, database=None,
                     suppress_health_check=[HealthCheck.too_slow])
@@ -55,7 +52,7 @@ def _bits(values):
 
 
 def _by_hand(names, arrays):
-    """The 12 values a controller reads: first entry of each rig joint, NaN if absent."""
+    """Pick the 12 values a controller reads: first entry of each rig joint, NaN if absent."""
     out = []
     for arr in arrays:
         for j in JOINT_NAMES:

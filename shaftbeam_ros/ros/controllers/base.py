@@ -59,14 +59,14 @@ from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
 from . import wire
+from ..cdr import strip_padding
 from ... import interface
 from ...control.law import JOINT_FIELDS, RigState, stamp_seconds, StepLaw
 from ...control.trajectory import Trajectory
-from ..cdr import strip_padding
 
 FALLBACK_MAX_BYTES = 32768       # bytes the fast readers decline go to rclpy up to this size
-_FIELD = {(j, f): JOINT_FIELDS[4 * k + i] for k, f in enumerate(('position', 'velocity',
-                                                                   'effort'))
+_ARRAYS = ('position', 'velocity', 'effort')
+_FIELD = {(j, f): JOINT_FIELDS[4 * k + i] for k, f in enumerate(_ARRAYS)
           for i, j in enumerate(interface.JOINT_NAMES)}
 
 
@@ -206,7 +206,7 @@ class CommandNode(Node):
     # ------------------------------------------------------------------- the law
     @property
     def law(self):
-        """The control law (``update(t, state) -> command``); setting it subscribes as needed."""
+        """Return the node's control law: its update(t, state) gives each command."""
         return self._law
 
     @law.setter

@@ -35,8 +35,8 @@ sample.  ``test/test_controller_fastpath.py`` checks all three against rclpy.
 from operator import itemgetter
 import struct
 
-from ... import interface as _names
 from .. import cdr
+from ... import interface as _names
 
 NAN = float('nan')
 _STAMP = struct.Struct('<iI')
