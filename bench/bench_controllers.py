@@ -168,7 +168,10 @@ def _scenario_files(name, controller, folder):
 def _env(domain, pythonpath=None):
     env = {'ROS_DOMAIN_ID': str(domain)}
     if pythonpath:
+        # only PYTHONPATH decides which tree runs: without PYTHONSAFEPATH, ``python -m``
+        # puts the working directory (this tree) first and the "old" run would be the new
         env['PYTHONPATH'] = pythonpath
+        env['PYTHONSAFEPATH'] = '1'
     return env
 
 
