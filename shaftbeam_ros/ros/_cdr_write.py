@@ -27,7 +27,7 @@ _STAMP = struct.Struct('<iI')
 _F64 = struct.Struct('<d')
 
 
-class _Builder:
+class Builder:
     """Append CDR fields to a buffer, aligned as XCDR1 wants (relative to the payload)."""
 
     def __init__(self):
@@ -88,7 +88,7 @@ class JointStateWriter:
 
     def __init__(self, names, frame_id=''):
         n = len(names)
-        b = _Builder()
+        b = Builder()
         self._stamp_off = b.stamp()
         b.string(frame_id)
         b.u32(n)
@@ -147,7 +147,7 @@ class WrenchStampedWriter:
     """
 
     def __init__(self, frame_id):
-        b = _Builder()
+        b = Builder()
         self._stamp_off = b.stamp()
         b.string(frame_id)
         self._wrench_off = b.doubles(6)

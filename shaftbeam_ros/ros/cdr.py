@@ -44,10 +44,10 @@ writer and reader against rclpy's own serialisation.
 from ._cdr_read import (joint_command_from, JointCommand, MAX_ITEMS, NAMES_SHOWN,
                         position_offset, read_float64, read_joint_command, read_joint_state,
                         read_joint_state_stamp, strip_padding)
-from ._cdr_write import (ENCAPSULATION_LE, JointStateWriter, pack_clock, pack_float64,
-                         WrenchStampedWriter)
+from ._cdr_write import (Builder, ENCAPSULATION_LE, JointStateWriter, pack_clock,
+                         pack_float64, WrenchStampedWriter)
 
-__all__ = ['ENCAPSULATION_LE', 'JointCommand', 'JointStateWriter', 'MAX_ITEMS',
+__all__ = ['Builder', 'ENCAPSULATION_LE', 'JointCommand', 'JointStateWriter', 'MAX_ITEMS',
            'NAMES_SHOWN', 'WrenchStampedWriter', 'joint_command_from', 'pack_clock',
            'pack_float64', 'position_offset', 'read_float64', 'read_joint_command',
            'read_joint_state', 'read_joint_state_stamp', 'strip_padding']

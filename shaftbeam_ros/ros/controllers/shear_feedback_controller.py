@@ -30,13 +30,15 @@ settles on theta_t.  Gains, their choice and the closed-loop eigenvalues:
 (joint_states, beam_root_wrench) pair of the same stamp.  A pair whose shear (or, in torque
 mode, motor position / velocity) is missing, not finite or beyond
 ``shaftbeam_ros.control.laws.MAX_INPUT`` gets no command, is counted in ``refused`` and leaves
-the rate filter as it was (:class:`shaftbeam_ros.control.laws.ShearFeedbackLaw`).
+the rate filter as it was.  The law is :class:`shaftbeam_ros.control.law.ShearLaw` (the same
+object runs offline: :func:`shaftbeam_ros.control.closed_loop.run`).
 """
 
 import sys
 
-from .step_commander import CommandNode, describe, run
-from ...control.laws import ShearFeedbackLaw, ShearGains
+from .base import CommandNode, describe, run
+from ...control.law import ShearLaw
+from ...control.laws import ShearGains
 
 
 class ShearFeedbackController(CommandNode):
@@ -44,21 +46,6 @@ class ShearFeedbackController(CommandNode):
 
     def __init__(self, node_name='shear_feedback_controller', **kwargs):
         super().__init__(node_name, **kwargs)
-        g = self.get_parameter
-        self.source = g('shear_source').value
-        if self.source not in ('wrench', 'joint_states'):
-            raise ValueError(f'shear_source must be wrench or joint_states, got {self.source!r}')
-        gains = ShearGains(k_f=g('k_f').value, k_r=g('k_r').value,
-                           rate_filter=g('rate_filter').value, k_p=g('kp').value,
-                           k_d=g('kd').value)
-        self.law = ShearFeedbackLaw(gains, self.mode, g('command_limit').value)
-        self.get_logger().info(
-            f'{self.mode} mode: k_f = {gains.k_f:g}, k_r = {gains.k_r:g}, T_f = '
-            f'{gains.rate_filter:g} s, k_p = {gains.k_p:g}, k_d = {gains.k_d:g}; shear from '
-            f'{self.source}')
-
-    def declare_own_parameters(self):
-        """Declare the gains and the shear source; wait for the wrench when it is that."""
         p = self.declare_parameter
         p('k_f', 0.0, describe('shear gain k_f: rad/N (position mode) or N m/N (torque '
                                'mode); 0 = feedback off', -1.0e6, 1.0e6))
@@ -72,20 +59,19 @@ class ShearFeedbackController(CommandNode):
         p('shear_source', 'wrench', describe(
             "'wrench': beam_root_wrench force.y; 'joint_states': effort of beam_tip",
             choices=('wrench', 'joint_states')))
-        self.needs_wrench = self.get_parameter('shear_source').value == 'wrench'
-
-    def compute(self, t, target, target_rate):
-        """Return theta_ref [rad] or the motor torque [N m]."""
-        if self.state is None:
-            return None
-        if self.source == 'wrench':
-            if self.wrench is None:        # timer trigger: no wrench yet
-                return None
-            shear = float(self.wrench.wrench.force.y)
-        else:
-            shear = self.joint('beam_tip', 'effort')
-        return self.law.update(t, shear, target, target_rate, self.joint('motor'),
-                               self.joint('motor', 'velocity'))
+        g = self.get_parameter
+        self.source = g('shear_source').value
+        if self.source not in ('wrench', 'joint_states'):
+            raise ValueError(f'shear_source must be wrench or joint_states, got {self.source!r}')
+        gains = ShearGains(k_f=g('k_f').value, k_r=g('k_r').value,
+                           rate_filter=g('rate_filter').value, k_p=g('kp').value,
+                           k_d=g('kd').value)
+        self.law = ShearLaw(self.trajectory, gains, self.mode, g('command_limit').value,
+                            self.source)
+        self.get_logger().info(
+            f'{self.mode} mode: k_f = {gains.k_f:g}, k_r = {gains.k_r:g}, T_f = '
+            f'{gains.rate_filter:g} s, k_p = {gains.k_p:g}, k_d = {gains.k_d:g}; shear from '
+            f'{self.source}')
 
 
 def main(args=None):
