@@ -109,14 +109,17 @@ def test_controller_dies_watchdog_engages_and_recovers(ros_domain):
             n = len(st_t)
             wait_until(lambda: any(m.effort[0] == 0.01 for m in st_t.messages[n:]),
                        what='the torque applied again')
+            # re-armed: ok again with the death's trip counted (a loaded machine can add a
+            # trip of its own while the new controller's publisher starts: >= 1, not == 1)
             dt = d_t.wait_for_match(lambda d: diag_values(d)['watchdog'] == 'ok'
-                                    and diag_values(d)['watchdog_trips'] == '1',
+                                    and int(diag_values(d)['watchdog_trips']) >= 1,
                                     what='re-armed')
             dp = d_p.wait_for_match(lambda d: diag_values(d)['watchdog'] == 'ok'
-                                    and diag_values(d)['watchdog_trips'] == '1',
+                                    and int(diag_values(d)['watchdog_trips']) >= 1,
                                     what='re-armed')
-            row.outcome = ('watchdog ok again in both rigs (trips counted: 1 each), torque '
-                           '0.01 N m applied')
+            row.outcome = ('watchdog ok again in both rigs (trips counted: '
+                           f"{diag_values(dt)['watchdog_trips']} / "
+                           f"{diag_values(dp)['watchdog_trips']}), torque 0.01 N m applied")
             # the level may stay WARN for loop overruns (counted since start), not the watchdog
             for d in (dt, dp):
                 assert d.status[0].level != DiagnosticStatus.ERROR

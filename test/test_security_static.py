@@ -54,7 +54,7 @@ DYNAMIC_OK = {
 }
 #: command entry points that may touch DDS
 COMMANDS = {('ros.sim_node', 'main'), ('ros.experiment', 'main'),
-            ('ros.controllers.step_commander', 'run')}
+            ('ros.controllers.base', 'run'), ('ros.live_view', 'main')}
 
 
 def _modules():

@@ -22,6 +22,8 @@ What a job computes is :mod:`shaftbeam_ros.sim.sweep`'s business.  No rclpy here
 """
 
 import functools
+import signal
+import threading
 import time
 
 
@@ -58,15 +60,22 @@ def run_on_cluster(task, jobs, client, on_done=None, stall_timeout=60.0, poll=0.
 
     """
     from distributed import as_completed
-    futures = client.map(task, jobs, pure=False)
-    index = {f.key: i for i, f in enumerate(futures)}
-    parts = [None] * len(jobs)
-    left = len(jobs)
+    # a Ctrl-C must not land inside distributed's own calls (its sync() then logs a
+    # traceback of its own): the handler only notes it, the loop raises it between polls
+    interrupted = []
+    main = threading.current_thread() is threading.main_thread()
+    old_int = signal.signal(signal.SIGINT, lambda sig, frame: interrupted.append(sig)) \
+        if main else None
+    futures, parts, left = [], [None] * len(jobs), len(jobs)
     try:
+        futures = client.map(task, jobs, pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
         done = as_completed(futures, loop=client.loop)   # client need not be the default
         no_worker_since = None
         next_check = time.monotonic() + 1.0
         while left:
+            if interrupted:
+                raise KeyboardInterrupt
             batch = done.next_batch(block=False)
             for fut in batch:
                 i = index[fut.key]
@@ -92,6 +101,8 @@ def run_on_cluster(task, jobs, client, on_done=None, stall_timeout=60.0, poll=0.
     finally:
         if left:
             client.cancel([f for f in futures if not f.done()])
+        if main:
+            signal.signal(signal.SIGINT, old_int)
     return parts
 
 
