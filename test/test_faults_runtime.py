@@ -94,7 +94,7 @@ def test_controller_dies_watchdog_engages_and_recovers(ros_domain):
         with checks.case(cat, 'position controller SIGKILLed mid-run') as row:
             d = d_p.wait_for_match(lambda d: diag_values(d)['watchdog'] == 'holding',
                                    what='the watchdog holding the reference')
-            a = st_p.messages[-1].position[0]
+            a = st_p.wait_for(len(st_p) + 1)[-1].position[0]   # none missed: wait for one
             st_p.wait_for_match(lambda m: m.position[0] > a, what='theta_m still moving')
             row.outcome = (f"watchdog holding, reference held at {diag_values(d)['command']} "
                            'rad, the motor goes on to it, level OK (the normal hold)')

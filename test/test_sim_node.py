@@ -313,7 +313,8 @@ def test_two_namespaced_rigs_and_the_watchdog_in_both_modes(ros_domain):
         w1 = d1.wait_for_match(lambda m: _diag_values(m)['watchdog'] == 'holding')
         assert _diag_values(w1)['command'] == '0.3'
         assert w1.status[0].level == w1.status[0].WARN
-        a = s1.messages[-1].position[0]
+        # a matched subscription can still have missed the first samples: wait for one
+        a = s1.wait_for(len(s1) + 1)[-1].position[0]
         s1.wait_for_match(lambda m: m.position[0] > a > 0.0, what='theta_m still rising')
         _check_joint_states(s1.messages[-50:] + s2.messages[-50:])
     assert rig1.returncode == 0 and rig2.returncode == 0, rig1.describe() + rig2.describe()
