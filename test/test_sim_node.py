@@ -281,6 +281,14 @@ def _ns_of(text):
     return int(sec) * 1_000_000_000 + int(frac)
 
 
+def _prime(pub, msg, diags):
+    """Publish msg until the rig's diagnostics count an accepted command (it matched pub)."""
+    def accepted():
+        pub.publish(msg)
+        return any(int(_diag_values(d)['commands_accepted']) > 0 for d in diags.messages)
+    wait_until(accepted, what='the rig matching the command publisher')
+
+
 def test_two_namespaced_rigs_and_the_watchdog_in_both_modes(ros_domain):
     common = ['-p', 'command_timeout:=0.05', '-p', 'state_qos_depth:=1000', '-p',
               'marker_rate_hz:=0.0', '-p', 'diagnostics_rate_hz:=10.0']
@@ -297,15 +305,21 @@ def test_two_namespaced_rigs_and_the_watchdog_in_both_modes(ros_domain):
             ros.wait_for_matched_publishers(c)
         for p in (p1, p2):
             ros.wait_for_subscribers(p)
-        p1.publish(JointState(name=['motor'], position=[0.3]))
+        # the publishers see the rigs, but a rig may not have matched its publisher yet
+        # (discovery is not symmetric): publish until each rig counted an accepted command
+        # (torque rig: a zero torque first, so that the one 0.01 command below is the only
+        # one; position rig: its reference itself, repeated)
+        _prime(p2, JointState(name=['motor'], effort=[0.0]), d2)
+        _prime(p1, JointState(name=['motor'], position=[0.3]), d1)
+        n0 = len(s2)
         p2.publish(JointState(name=['elbow', 'motor'], effort=[9.0, 0.01]))
         # torque mode: 0.05 s at 1 kHz = 50 periods with the torque, then exactly zero
         s2.wait_for_match(lambda m: m.effort[0] == 0.01, what='the torque applied')
         n = len(s2)
         s2.wait_for_match(lambda m: m.effort[0] == 0.0 and stamp_ns(m.header.stamp) > 0
                           and m.velocity[0] != 0.0, what='the watchdog dropping the torque')
-        efforts = [m.effort[0] for m in s2.messages]
-        assert efforts.count(0.01) == 50, efforts[max(0, n - 60):n + 60]
+        efforts = [m.effort[0] for m in s2.messages[n0:]]
+        assert efforts.count(0.01) == 50, efforts[max(0, n - n0 - 60):n - n0 + 60]
         w2 = d2.wait_for_match(lambda m: _diag_values(m)['watchdog'] == 'tripped')
         assert w2.status[0].level == w2.status[0].WARN
         # position mode: the reference is held, the motor keeps going to it (WARN only
