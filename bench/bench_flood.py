@@ -22,7 +22,9 @@ against the package of another commit (``--old-commit``, default the one before 
 command reading), exported with ``git archive``.  Over a window of ``--duration`` seconds
 (after 1 s of warm-up) the node's own diagnostics give lost steps, overruns and the command
 counters; this process counts the joint_states it receives (raw, not decoded) and the CPU of
-both children comes from /proc.  The sender reports what it sent and at what rate.
+both children comes from /proc.  The sender reports what it sent and at what rate.  An idle
+probe (a third process that only sleeps 1 ms at a time) records the machine's own stalls in
+the same window, so that a loss of the node can be told from a stall of the machine.
 
 Every child runs with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a domain id of
 ``--domains`` (default 161-180), one per scenario.  Results: bench/results/flood.json and
@@ -112,7 +114,7 @@ class Watch:
         os.environ['ROS_DOMAIN_ID'] = str(int(domain))
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
-        from rclpy.executors import SingleThreadedExecutor
+        from shaftbeam_ros.ros.executors import make_executor
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import JointState
         self.ctx = rclpy.context.Context()
@@ -124,7 +126,8 @@ class Watch:
         self.node.create_subscription(JointState, 'joint_states', self._on_state, qos,
                                       raw=True)
         self.node.create_subscription(DiagnosticArray, 'diagnostics', self._on_diag, 10)
-        self.ex = SingleThreadedExecutor(context=self.ctx)
+        # the EventsExecutor: this witness must not take the core the node needs
+        self.ex = make_executor('events', context=self.ctx)
         self.ex.add_node(self.node)
         self._t = threading.Thread(target=self._spin, daemon=True)
         self._t.start()
@@ -161,12 +164,62 @@ def _delta(d0, d1, key):
     return int(d1[key]) - int(d0.get(key, 0))
 
 
+def sim_module(path):
+    """Return sim_node's module in the package tree at ``path`` (before 0.2.0: no ros/)."""
+    if os.path.exists(os.path.join(path, 'shaftbeam_ros', 'ros', 'sim_node.py')):
+        return node_module('sim_node')
+    return 'shaftbeam_ros.sim_node'
+
+
+def probe_main(a):
+    """
+    Sleep 1 ms at a time for --seconds; print the wake gaps as JSON.
+
+    An independent witness of the machine: a gap of tens of ms in this nearly idle process
+    means the machine (scheduler, hypervisor) stalled, not sim_node.
+    """
+    gaps, end = [], time.monotonic() + a.seconds
+    last = time.monotonic()
+    print('READY', flush=True)
+    while last < end:
+        time.sleep(0.001)
+        now = time.monotonic()
+        gaps.append(now - last)
+        last = now
+    gaps.sort()
+    print(json.dumps({'wakes': len(gaps), 'max_gap_ms': 1e3 * gaps[-1],
+                      'p999_gap_ms': 1e3 * gaps[int(0.999 * (len(gaps) - 1))],
+                      'gaps_over_20ms': sum(g > 0.02 for g in gaps),
+                      'gaps_over_100ms': sum(g > 0.1 for g in gaps)}), flush=True)
+    return 0
+
+
+def _start_probe(seconds):
+    probe = subprocess.Popen([sys.executable, os.path.abspath(__file__), '--role', 'probe',
+                              '--seconds', str(seconds)], cwd=REPO, stdout=subprocess.PIPE,
+                             stderr=subprocess.DEVNULL, text=True, start_new_session=True)
+    probe.stdout.readline()
+    return probe
+
+
+def _probe_result(probe):
+    try:
+        out, _ = probe.communicate(timeout=10.0)
+    except subprocess.TimeoutExpired:
+        stop(probe)
+        return None
+    for line in reversed(out.strip().splitlines()):
+        if line.startswith('{'):
+            return json.loads(line)
+    return None
+
+
 def run_scenario(name, run, domain, pythonpath, duration, log_dir):
     """Run one scenario; return its figures."""
     watch = Watch(domain)
     log = open(os.path.join(log_dir, f'flood_{name}{run}_sim.log'), 'w')
     # cwd too: ``python -m`` puts it first on sys.path
-    sim = subprocess.Popen([sys.executable, '-m', node_module('sim_node')] + SIM_ARGS,
+    sim = subprocess.Popen([sys.executable, '-m', sim_module(pythonpath)] + SIM_ARGS,
                            cwd=pythonpath, env=_env(domain, pythonpath), stdout=log,
                            stderr=subprocess.STDOUT, start_new_session=True)
     sender = None
@@ -184,6 +237,7 @@ def run_scenario(name, run, domain, pythonpath, duration, log_dir):
                 return dict(out, error='sender not ready')
         time.sleep(1.0)                                  # warm-up
         d0, n0, t0 = watch.next_diag(), watch.states, time.monotonic()
+        probe = _start_probe(duration)
         c0 = [proc_cpu_seconds(p.pid) for p in (sim, sender) if p is not None]
         th0 = thread_cpu_seconds(sim.pid)
         load0 = os.getloadavg()[0]
@@ -191,6 +245,7 @@ def run_scenario(name, run, domain, pythonpath, duration, log_dir):
         d1, n1, t1 = watch.next_diag(), watch.states, time.monotonic()
         c1 = [proc_cpu_seconds(p.pid) for p in (sim, sender) if p is not None]
         wall = t1 - t0
+        out['machine_probe'] = _probe_result(probe)
         out['sim_threads_cpu_pct'] = {k: round(v, 1) for k, v in thread_cpu_pct(
             th0, thread_cpu_seconds(sim.pid), wall).items() if v >= 0.5}
         out['loadavg_1min'] = [load0, os.getloadavg()[0]]
@@ -252,10 +307,16 @@ def write_md(res, path):
                      r.get('joint_states_hz'), s.get('rate_hz'), r.get('accepted'),
                      r.get('superseded'), r.get('sim_cpu_pct'),
                      (r.get('sim_threads_cpu_pct') or {}).get('python'),
-                     r.get('sender_cpu_pct'), r.get('error', '')])
+                     r.get('sender_cpu_pct'),
+                     (r.get('machine_probe') or {}).get('max_gap_ms'), r.get('error', '')])
     lines.append(md_table(['run', 'scenario', 'lost steps', 'overruns', 'joint_states [/s]',
                            'sent [/s]', 'accepted', 'superseded', 'sim CPU [%]',
-                           'sim Python threads CPU [%]', 'sender CPU [%]', 'error'], rows))
+                           'sim Python threads CPU [%]', 'sender CPU [%]',
+                           'idle probe: longest gap [ms]', 'error'], rows))
+    lines.append('The idle probe is a third process that only sleeps 1 ms at a time: a gap '
+                 'of tens of ms there is the machine stalling (all processes at once), which '
+                 'no node can catch up beyond `max_catchup_steps` (100 ms).')
+    lines.append('')
     lines.append(f"Target: <= 10 lost steps in {res['duration_s']} s under the flood "
                  f"(new code): {'met' if res['target_met'] else 'NOT met'} "
                  f"(worst run {res['worst_flood_lost_steps']}).")
@@ -303,7 +364,7 @@ def bench_main(a):
 def main(argv=None):
     """Parse the command line and run the role."""
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    ap.add_argument('--role', choices=('bench', 'send'), default='bench')
+    ap.add_argument('--role', choices=('bench', 'send', 'probe'), default='bench')
     ap.add_argument('--runs', type=int, default=3)
     ap.add_argument('--duration', type=float, default=8.0, help='window per scenario [s]')
     ap.add_argument('--domains', default='161-180', help='ROS domain ids to use, LO-HI')
@@ -316,6 +377,8 @@ def main(argv=None):
     a = ap.parse_args(argv)
     if a.role == 'send':
         return send_main(a)
+    if a.role == 'probe':
+        return probe_main(a)
     lo, hi = (int(v) for v in a.domains.split('-'))
     if not (1 <= lo <= hi <= 232 and hi - lo + 1 >= a.runs * 3):
         ap.error(f'--domains {a.domains}: need {a.runs * 3} ids within 1-232')

@@ -28,6 +28,7 @@ docs/interface.md for the whole interface.
 """
 
 import ctypes
+import gc
 import os
 import sys
 import threading
@@ -206,6 +207,11 @@ class SimNode(Node):
             # (default 5 ms): keep the loop thread's wake-up delay well below a period
             self._switch_interval = sys.getswitchinterval()
             sys.setswitchinterval(min(self._switch_interval, GIL_SWITCH_INTERVAL))
+            # what start-up made (rclpy, numpy, scipy, the model) lives as long as the
+            # process: out of the collector's sight, a full collection walks only what was
+            # made since (20-40 ms of held GIL otherwise, stretched under CPU contention)
+            gc.collect()
+            gc.freeze()
             self._thread = threading.Thread(target=self._run_loop, name='sim_loop',
                                             daemon=True)
             self._thread.start()
