@@ -74,7 +74,8 @@ def child_sim(a):
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     import rclpy
     from rclpy.signals import SignalHandlerOptions
-    from shaftbeam_ros.ros.sim_node import make_executor, SimNode
+    from shaftbeam_ros.ros.executors import make_executor
+    from shaftbeam_ros.ros.sim_node import SimNode
     stop = threading.Event()
     rclpy.init(args=['--ros-args', *a.ros_args], signal_handler_options=SignalHandlerOptions.NO)
     install_sigint_stop(stop)

@@ -175,3 +175,55 @@ class Progress:
         else:
             self.stream.write(text + '\n')
         self.stream.flush()
+
+
+def status_line(stream=None, force=False, quiet=False, clock=time.monotonic):
+    """
+    Return a callable that shows a free-text status line, or None if nothing is shown.
+
+    For jobs whose progress is not a count (``experiment``: sim time, messages, rate).  On a
+    terminal each call rewrites the line in place; otherwise (with ``force``) each call
+    writes a plain line, at most one per :data:`LINE_INTERVAL`.  Calling it with no text
+    ends the line (on a terminal) so that other output starts on a new one.
+
+    Parameters
+    ----------
+    stream : file, optional
+        Where to write (default ``sys.stderr`` at call time).
+    force : bool
+        Write even when the stream is not a terminal.
+    quiet : bool
+        Write nothing (returns None).
+    clock : callable
+        Monotonic clock [s] (tests pass a fake one).
+
+    Returns
+    -------
+    callable or None
+        ``show(text=None)``; None when quiet, or not a terminal and not forced.
+
+    """
+    stream = sys.stderr if stream is None else stream
+    try:
+        tty = bool(stream.isatty())
+    except (AttributeError, ValueError):
+        tty = False
+    if quiet or not (tty or force):
+        return None
+    state = {'last': None, 'shown': False}
+
+    def show(text=None):
+        if text is None:                       # end: leave the line
+            if state['shown'] and tty:
+                stream.write('\n')
+                stream.flush()
+                state['shown'] = False
+            return
+        now = clock()
+        if not tty and state['last'] is not None and now - state['last'] < LINE_INTERVAL:
+            return
+        state['last'] = now
+        state['shown'] = True
+        stream.write(('\r\033[K' + text) if tty else text + '\n')
+        stream.flush()
+    return show

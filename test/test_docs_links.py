@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-Every local link of README.md and docs/*.md resolves.
+Every local link of README.md and docs/*.md resolves; docs/architecture.md lists every module.
 
 The file exists, and a #fragment names a heading of the target (GitHub's anchor rule: lower
 case, punctuation dropped, spaces to -).
@@ -121,3 +121,14 @@ def test_checker_flags_planted_broken_links(tmp_path):
     assert [b.split(': ', 1)[1] for b in bad] == [
         'docs/b.md (no such file)', 'docs/a.md#nope (no heading #nope)',
         'img.png (no such file)'], bad
+
+
+def test_architecture_lists_every_module():
+    """docs/architecture.md names every module of the package, and none that is gone."""
+    doc = (ROOT / 'docs' / 'architecture.md').read_text()
+    pkg = ROOT / 'shaftbeam_ros'
+    modules = {p.relative_to(pkg).as_posix() for p in pkg.rglob('*.py')
+               if p.name != '__init__.py'}
+    listed = set(re.findall(r'^\| `([\w/]+\.py)` \|', doc, flags=re.M))
+    assert not modules - listed, f'missing in docs/architecture.md: {sorted(modules - listed)}'
+    assert not listed - modules, f'gone but listed: {sorted(listed - modules)}'

@@ -17,7 +17,7 @@
 import io
 
 import pytest
-from shaftbeam_ros.progress import format_duration, Progress
+from shaftbeam_ros.progress import format_duration, LINE_INTERVAL, Progress, status_line
 
 
 class FakeTTY(io.StringIO):
@@ -146,3 +146,33 @@ def test_a_stream_without_isatty_is_not_a_terminal():
     with Progress(1, 'n', stream=s, clock=Clock()) as p:
         p.advance()
     assert s.text == ''
+
+
+def test_status_line_shows_nothing_when_quiet_or_not_a_terminal():
+    assert status_line(FakeTTY(), quiet=True) is None
+    assert status_line(io.StringIO()) is None                   # a log file, not forced
+    assert status_line(FakeTTY(), force=True, quiet=True) is None
+
+
+def test_status_line_rewrites_in_place_on_a_terminal_and_ends_the_line():
+    out, clock = FakeTTY(), Clock()
+    show = status_line(out, clock=clock)
+    show('sim 0.25 / 2 s')
+    show('sim 0.50 / 2 s')                                       # same instant: still drawn
+    show()
+    print('summary', file=out)
+    assert _screen(out.getvalue()) == ['sim 0.50 / 2 s', 'summary', '']
+    show()                                                       # a second end: nothing more
+    assert _screen(out.getvalue()) == ['sim 0.50 / 2 s', 'summary', '']
+
+
+def test_status_line_forced_to_a_file_writes_at_most_a_line_per_interval():
+    out, clock = io.StringIO(), Clock()
+    show = status_line(out, force=True, clock=clock)
+    show('a')
+    clock.t += LINE_INTERVAL / 2
+    show('b')                                                    # too soon: dropped
+    clock.t += LINE_INTERVAL / 2
+    show('c')
+    show()                                                       # no escape codes, no newline
+    assert out.getvalue() == 'a\nc\n'

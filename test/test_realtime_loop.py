@@ -25,11 +25,13 @@ their steps counted) and the schedule moves by exactly them.
 
 from fractions import Fraction
 import math
+import threading
 
 from hypothesis import given, settings, strategies as st
 import pytest
 
-from shaftbeam_ros.ros.realtime_loop import DeadlineSchedule, LoopStats, percentiles_us
+from shaftbeam_ros.ros.realtime_loop import (DeadlineSchedule, LoopStats, percentiles_us,
+                                             prepare_thread)
 
 T = 1_000_000                    # [ns] one control period in sim time (1 kHz)
 T0 = 5_000_000_000               # [ns] an arbitrary start on the monotonic clock
@@ -193,3 +195,22 @@ def test_percentiles_us():
     assert p50 == pytest.approx(50.5, abs=1e-9)
     assert p99 == pytest.approx(99.01, abs=1e-9)
     assert pmax == 100.0
+
+
+def _in_thread(fn, *args):
+    """Run fn in a throwaway thread (the scheduling it sets stays there); return its result."""
+    out = []
+    t = threading.Thread(target=lambda: out.append(fn(*args)))
+    t.start()
+    t.join(10.0)
+    return out[0]
+
+
+def test_prepare_thread_says_what_it_did():
+    assert _in_thread(prepare_thread, 0, 1.0) == []
+    [(level, text)] = _in_thread(prepare_thread, 5, 0.0)
+    assert level == 'warning' and 'realtime_factor 0' in text
+    # granted (root or an rtprio limit) or refused with the reason: either way one line
+    [(level, text)] = _in_thread(prepare_thread, 1, 1.0)
+    assert (level, text) == ('info', 'loop thread runs SCHED_FIFO priority 1') or (
+        level == 'warning' and text.startswith('rt_priority 1 not granted ('))

@@ -26,11 +26,16 @@ lost, and the schedule moves on by exactly those periods, so that sim time + los
 wall time x realtime_factor to the nanosecond.  A re-synchronisation (start, reset, resume,
 parameter change) restarts the schedule at the next tick's ``now``.
 
+:func:`prepare_thread` is the one call to the operating system here (timer slack and the
+optional SCHED_FIFO priority of the loop thread); it returns what to log.
+
 :class:`LoopStats` holds the loop's counters and its wake samples (wake-to-wake periods and
 wake latencies), read by the diagnostics and by bench/bench_realtime.py.
 """
 
+import ctypes
 import math
+import os
 import threading
 
 import numpy as np
@@ -273,3 +278,45 @@ class DeadlineSchedule:
         self.stats.add_wake(None if last is None else now_ns - last, late, run - 1,
                             (due - run) * spp)
         return run
+
+
+_PR_SET_TIMERSLACK = 29
+
+
+def prepare_thread(rt_priority, realtime_factor):
+    """
+    Prepare the calling thread for the loop: 1 us timer slack, SCHED_FIFO if asked.
+
+    Linux ends a sleep up to the thread's timer slack (50 us by default) late; 1 us brings
+    the wake-ups closer to the deadlines.  ``rt_priority`` > 0 asks for SCHED_FIFO at that
+    priority (needs CAP_SYS_NICE or an rtprio limit); it is pointless with
+    ``realtime_factor`` 0, where the loop never sleeps.
+
+    Parameters
+    ----------
+    rt_priority : int
+        SCHED_FIFO priority (0: normal scheduling).
+    realtime_factor : float
+        The loop's realtime factor (0: as fast as possible).
+
+    Returns
+    -------
+    list of (str, str)
+        (logger level, text) lines to log: what was done or refused.
+
+    """
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_TIMERSLACK, 1000, 0, 0, 0)
+    except (OSError, AttributeError):
+        pass
+    if rt_priority <= 0:
+        return []
+    if realtime_factor == 0.0:
+        return [('warning', 'rt_priority ignored with realtime_factor 0 (the loop never '
+                            'sleeps)')]
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt_priority))
+    except (OSError, AttributeError) as exc:
+        return [('warning', f'rt_priority {rt_priority} not granted ({exc}): the loop runs '
+                            'at normal priority')]
+    return [('info', f'loop thread runs SCHED_FIFO priority {rt_priority}')]

@@ -27,7 +27,6 @@ each accepted command advances exactly one control period and publishes once.  S
 docs/interface.md for the whole interface.
 """
 
-import ctypes
 import gc
 import os
 import sys
@@ -38,8 +37,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -48,7 +46,8 @@ from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import Marker
 
-from . import cdr, commands, diagnostics, node_params, sim_services
+from . import cdr, commands, diagnostics, node_params, realtime_loop, sim_services
+from .executors import make_executor
 from .marker import BeamMarker
 from .realtime_loop import DeadlineSchedule
 from .. import interface
@@ -68,7 +67,6 @@ _TYPES = {'sensor_msgs/msg/JointState': JointState,
           'std_srvs/srv/SetBool': SetBool}
 #: published topics with the state QoS (the others: keep-last 10, reliable)
 _STATE_TOPICS = ('joint_states', 'beam_root_wrench', 'clock')
-_PR_SET_TIMERSLACK = 29
 GIL_SWITCH_INTERVAL = 2e-4       # [s]
 SERVICE_QUEUE_DEPTH = 1000       # requests a service can hold (a burst must not be dropped)
 
@@ -82,14 +80,6 @@ def _qos(reliability, depth):
 def _fmt_ns(ns):
     """Format integer nanoseconds as exact seconds, e.g. '1.005000000 s'."""
     return f'{ns // NS_PER_S}.{ns % NS_PER_S:09d} s'
-
-
-def _tight_timer_slack():
-    """Ask Linux for 1 us timer slack on this thread (sleeps end closer to the deadline)."""
-    try:
-        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_TIMERSLACK, 1000, 0, 0, 0)
-    except (OSError, AttributeError):
-        pass
 
 
 class SimNode(Node):
@@ -413,19 +403,8 @@ class SimNode(Node):
 
     def _loop(self):
         """Real-time loop: absolute deadlines, bounded catch-up, overrun re-sync."""
-        _tight_timer_slack()
-        prio = self.values['rt_priority']
-        if prio > 0:
-            if self._rtf == 0.0:
-                self.get_logger().warning('rt_priority ignored with realtime_factor 0 (the '
-                                          'loop never sleeps)')
-            else:
-                try:
-                    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
-                    self.get_logger().info(f'loop thread runs SCHED_FIFO priority {prio}')
-                except (OSError, AttributeError) as exc:
-                    self.get_logger().warning(f'rt_priority {prio} not granted ({exc}): '
-                                              'the loop runs at normal priority')
+        for level, text in realtime_loop.prepare_thread(self.values['rt_priority'], self._rtf):
+            getattr(self.get_logger(), level)(text)
         mono = time.monotonic_ns
         schedule = self.schedule
         while not self._stop.is_set():
@@ -495,31 +474,6 @@ class SimNode(Node):
             return
         self._marker_pub.publish(m)
         self.publish_counts['beam_marker'] += 1
-
-
-def make_executor(kind, context=None):
-    """
-    Build the executor named by the ``executor`` parameter.
-
-    Parameters
-    ----------
-    kind : {'events', 'single_threaded', 'multi_threaded'}
-        Executor kind.
-    context : rclpy.context.Context, optional
-        Context.
-
-    Returns
-    -------
-    rclpy.executors.Executor
-        The executor.
-
-    """
-    if kind == 'events':
-        from rclpy.experimental import EventsExecutor
-        return EventsExecutor(context=context)
-    if kind == 'multi_threaded':
-        return MultiThreadedExecutor(context=context)
-    return SingleThreadedExecutor(context=context)
 
 
 def main(args=None):

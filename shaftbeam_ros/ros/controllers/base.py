@@ -60,6 +60,7 @@ from sensor_msgs.msg import JointState
 
 from . import wire
 from ..cdr import strip_padding
+from ..executors import make_executor
 from ... import interface
 from ...control.law import JOINT_FIELDS, RigState, stamp_seconds, StepLaw
 from ...control.trajectory import Trajectory
@@ -414,13 +415,3 @@ def run(node_class, args=None):
             node.destroy_node()
         rclpy.try_shutdown()
     return code
-
-
-def make_executor():
-    """Return an EventsExecutor (rclpy.experimental), else a SingleThreadedExecutor."""
-    try:
-        from rclpy.experimental import EventsExecutor
-    except ImportError:           # an rclpy without it: the same node, at a higher CPU cost
-        from rclpy.executors import SingleThreadedExecutor
-        return SingleThreadedExecutor()
-    return EventsExecutor()
