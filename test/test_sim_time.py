@@ -118,8 +118,11 @@ def test_faster_than_real_time(ros_domain):
             # the timer-triggered controller stamps with its node clock = sim time
             t_cmd = stamp_ns(cmds.messages[-1].header.stamp)
             assert 0 < t_cmd <= c.now_ns() + 1_000_000_000
+        # 10 Hz of sim time (a wall-clock timer would give a fifth of the ticks); a client
+        # busy with 5,000 /clock messages per second can be late on some ticks: 5 %
         ticks = list(c.ticks)
-        assert abs(len(ticks) - (ticks[-1] - ticks[0]) / 1e8 - 1) <= 3
+        expected = (ticks[-1] - ticks[0]) / 1e8 + 1
+        assert abs(len(ticks) - expected) <= max(3.0, 0.05 * expected), (len(ticks), expected)
     assert sim.returncode == 0, sim.describe()
 
 
