@@ -17,7 +17,9 @@ Benchmark: sim_node at 1 kHz real time under a flood of 4,096-name joint_command
 
 For each repetition, in the same run: ``baseline`` (sim_node, no commands), ``flood``
 (sim_node while a second process publishes a 4,096-name ``joint_command`` (81 KB) as fast as
-it can, raw CDR bytes prepared once) and, unless ``--no-old``, ``flood_old``: the same flood
+it can, raw CDR bytes prepared once), ``flood_nice0`` (the same with
+``receive_thread_niceness:=0``: the node's DDS receive threads compete with its loop as
+before that parameter) and, unless ``--no-old``, ``flood_old``: the same flood
 against the package of another commit (``--old-commit``, default the one before the bounded
 command reading), exported with ``git archive``.  Over a window of ``--duration`` seconds
 (after 1 s of warm-up) the node's own diagnostics give lost steps, overruns and the command
@@ -27,7 +29,7 @@ probe (a third process that only sleeps 1 ms at a time) records the machine's ow
 the same window, so that a loss of the node can be told from a stall of the machine.
 
 Every child runs with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a domain id of
-``--domains`` (default 161-180), one per scenario.  Results: bench/results/flood.json and
+``--domains`` (default 161-190), one per scenario.  Results: bench/results/flood.json and
 flood.md.  Run: ``python bench/bench_flood.py [--runs 3] [--duration 8]``.
 """
 
@@ -47,6 +49,9 @@ from common import (BENCH_DIR, dump_json, machine_info, md_table,  # noqa: I100
 
 NAMES = 4096
 RESULTS = os.path.join(BENCH_DIR, 'results')
+#: Extra sim_node parameters per scenario: ``flood_nice0`` is the flood with the DDS receive
+#: threads left at the loop's niceness (before receive_thread_niceness).
+SCENARIO_ARGS = {'flood_nice0': ['-p', 'receive_thread_niceness:=0']}
 SIM_ARGS = ['--ros-args', '-p', 'marker_rate_hz:=0.0', '-p', 'diagnostics_rate_hz:=4.0',
             '-p', 'command_timeout:=0.0']
 
@@ -219,7 +224,8 @@ def run_scenario(name, run, domain, pythonpath, duration, log_dir):
     watch = Watch(domain)
     log = open(os.path.join(log_dir, f'flood_{name}{run}_sim.log'), 'w')
     # cwd too: ``python -m`` puts it first on sys.path
-    sim = subprocess.Popen([sys.executable, '-m', sim_module(pythonpath)] + SIM_ARGS,
+    sim = subprocess.Popen([sys.executable, '-m', sim_module(pythonpath)] + SIM_ARGS +
+                           SCENARIO_ARGS.get(name, []),
                            cwd=pythonpath, env=_env(domain, pythonpath), stdout=log,
                            stderr=subprocess.STDOUT, start_new_session=True)
     sender = None
@@ -335,7 +341,7 @@ def bench_main(a):
            'duration_s': a.duration, 'load_before': list(os.getloadavg()), 'runs': []}
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     res['command_bytes'] = len(command_bytes())
-    scenarios = ['baseline', 'flood'] + ([] if a.no_old else ['flood_old'])
+    scenarios = ['baseline', 'flood', 'flood_nice0'] + ([] if a.no_old else ['flood_old'])
     try:
         if not a.no_old:
             old_dir, res['old_commit'] = export_old(a.old_commit)
@@ -367,7 +373,7 @@ def main(argv=None):
     ap.add_argument('--role', choices=('bench', 'send', 'probe'), default='bench')
     ap.add_argument('--runs', type=int, default=3)
     ap.add_argument('--duration', type=float, default=8.0, help='window per scenario [s]')
-    ap.add_argument('--domains', default='161-180', help='ROS domain ids to use, LO-HI')
+    ap.add_argument('--domains', default='161-190', help='ROS domain ids to use, LO-HI')
     ap.add_argument('--old-commit', default='e973894',
                     help='commit whose package is the old code path')
     ap.add_argument('--no-old', action='store_true', help='skip the old code path')
@@ -380,8 +386,8 @@ def main(argv=None):
     if a.role == 'probe':
         return probe_main(a)
     lo, hi = (int(v) for v in a.domains.split('-'))
-    if not (1 <= lo <= hi <= 232 and hi - lo + 1 >= a.runs * 3):
-        ap.error(f'--domains {a.domains}: need {a.runs * 3} ids within 1-232')
+    if not (1 <= lo <= hi <= 232 and hi - lo + 1 >= a.runs * 4):
+        ap.error(f'--domains {a.domains}: need {a.runs * 4} ids within 1-232')
     return bench_main(a)
 
 

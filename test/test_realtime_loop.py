@@ -25,12 +25,14 @@ their steps counted) and the schedule moves by exactly them.
 
 from fractions import Fraction
 import math
+import os
 import threading
 
 from hypothesis import given, settings, strategies as st
 import pytest
 
-from shaftbeam_ros.ros.realtime_loop import (DeadlineSchedule, LoopStats, percentiles_us,
+from shaftbeam_ros.ros.realtime_loop import (DeadlineSchedule, LoopStats,
+                                             nice_receive_threads, percentiles_us,
                                              prepare_thread)
 
 T = 1_000_000                    # [ns] one control period in sim time (1 kHz)
@@ -214,3 +216,54 @@ def test_prepare_thread_says_what_it_did():
     [(level, text)] = _in_thread(prepare_thread, 1, 1.0)
     assert (level, text) == ('info', 'loop thread runs SCHED_FIFO priority 1') or (
         level == 'warning' and text.startswith('rt_priority 1 not granted ('))
+
+
+_NICE_CHILD = r"""
+import ctypes, json, os, sys, threading
+from shaftbeam_ros.ros.realtime_loop import nice_receive_threads
+ready, done, ids = threading.Barrier(4), threading.Event(), {}
+def named(name):
+    ctypes.CDLL(None).prctl(15, name.encode(), 0, 0, 0)        # PR_SET_NAME
+    ids[name] = threading.get_native_id()
+    ready.wait()
+    done.wait()
+threads = [threading.Thread(target=named, args=(n,), daemon=True)
+           for n in ('dds.udp.7410', 'dds.shm.wdog', 'worker')]
+for t in threads:
+    t.start()
+ready.wait()
+lines = nice_receive_threads(int(sys.argv[1]))
+nice = {n: os.getpriority(os.PRIO_PROCESS, i) for n, i in ids.items()}
+nice['main'] = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+done.set()
+print(json.dumps({'lines': lines, 'nice': nice}))
+"""
+
+
+def _nice_child(niceness):
+    """Run the three named threads in a child (this process's DDS threads stay alone)."""
+    import json
+    import subprocess
+    import sys
+    out = subprocess.run([sys.executable, '-c', _NICE_CHILD, str(niceness)], check=True,
+                         capture_output=True, text=True, timeout=60).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def test_nice_receive_threads_sets_only_the_receive_threads():
+    base = os.getpriority(os.PRIO_PROCESS, 0)
+    r = _nice_child(7)
+    assert r['nice'] == {'dds.udp.7410': 7, 'dds.shm.wdog': base, 'worker': base, 'main': base}
+    assert r['lines'] == [['info', 'DDS receive threads dds.udp.7410 at niceness 7: under CPU '
+                                   'contention the loop thread runs first']]
+    r = _nice_child(0)                                          # 0: nothing touched
+    assert r['lines'] == [] and set(r['nice'].values()) == {base}
+
+
+def test_nice_receive_threads_without_a_thread_list_or_receive_threads(tmp_path):
+    [(level, text)] = nice_receive_threads(5, str(tmp_path / 'absent'))
+    assert level == 'info' and 'left alone' in text
+    (tmp_path / '1').mkdir()
+    (tmp_path / '1' / 'comm').write_text('worker\n')
+    [(level, text)] = nice_receive_threads(5, str(tmp_path))
+    assert level == 'info' and 'no DDS receive thread found' in text

@@ -21,6 +21,7 @@ The offline references are built here from the preset's YAML numbers with the co
 
 import json
 import math
+import os
 import re
 import signal
 import sys
@@ -389,3 +390,30 @@ def test_in_process_node_counts_what_it_publishes(ros_domain):
         node.destroy_node()
         ctx.try_shutdown()
         t.join(5)
+
+
+def _thread_niceness(pid):
+    """Return {thread name: [niceness, ...]} of a process (``/proc/PID/task/*/stat``)."""
+    out = {}
+    for tid in os.listdir(f'/proc/{pid}/task'):
+        try:
+            with open(f'/proc/{pid}/task/{tid}/stat') as f:
+                stat = f.read()
+        except OSError:
+            continue
+        name = stat[stat.index('(') + 1:stat.rindex(')')]
+        out.setdefault(name, []).append(int(stat[stat.rindex(')') + 2:].split()[16]))
+    return out
+
+
+def test_realtime_node_nices_its_dds_receive_threads_only(ros_domain):
+    """receive_thread_niceness (10) on the DDS receive threads; the loop stays at 0."""
+    with spawn_node(SIM) as sim:                                # the default
+        wait_until(lambda: 'at niceness 10' in ''.join(sim.output()),
+                   what='the niceness log line')
+        nice = _thread_niceness(sim.pid)
+    receive = {n: v for n, v in nice.items() if n.startswith(('dds.udp.', 'dds.shm.'))
+               and n != 'dds.shm.wdog'}
+    assert receive and all(v == [10] * len(v) for v in receive.values()), nice
+    assert all(x == 0 for n, v in nice.items() if n not in receive for x in v), nice
+    assert sim.returncode == 0, sim.describe()

@@ -26,8 +26,9 @@ lost, and the schedule moves on by exactly those periods, so that sim time + los
 wall time x realtime_factor to the nanosecond.  A re-synchronisation (start, reset, resume,
 parameter change) restarts the schedule at the next tick's ``now``.
 
-:func:`prepare_thread` is the one call to the operating system here (timer slack and the
-optional SCHED_FIFO priority of the loop thread); it returns what to log.
+:func:`prepare_thread` (timer slack and the optional SCHED_FIFO priority of the loop thread)
+and :func:`nice_receive_threads` (the DDS receive threads yield to the loop under CPU
+contention) are the calls to the operating system here; both return what to log.
 
 :class:`LoopStats` holds the loop's counters and its wake samples (wake-to-wake periods and
 wake latencies), read by the diagnostics and by bench/bench_realtime.py.
@@ -320,3 +321,69 @@ def prepare_thread(rt_priority, realtime_factor):
         return [('warning', f'rt_priority {rt_priority} not granted ({exc}): the loop runs '
                             'at normal priority')]
     return [('info', f'loop thread runs SCHED_FIFO priority {rt_priority}')]
+
+
+#: Name prefixes of DDS receive threads: Fast DDS ('dds.udp.7400', 'dds.shm.47911',
+#: 'dds.tcp.*'; not its shared-memory watchdog 'dds.shm.wdog') and Cyclone DDS ('recvUC',
+#: 'recvMC', 'recv').
+RECEIVE_THREAD_PREFIXES = ('dds.udp.', 'dds.shm.', 'dds.tcp.', 'recv')
+_NOT_RECEIVE = ('dds.shm.wdog',)
+
+
+def nice_receive_threads(niceness, task_dir='/proc/self/task'):
+    """
+    Give this process's DDS receive threads a niceness, so that the loop thread runs first.
+
+    Under a flood of commands a receive thread wakes for every sample (17,000 times a second
+    for the flood of bench/bench_flood.py) and competes with the loop thread for the same
+    core: the loop then waited on the run queue half of the time and lost steps.  A command
+    matters only at the next deadline, so under contention the receive threads wait instead
+    (the newest command still wins).  Without contention nothing changes: an idle core runs
+    any thread.  Raising a thread's niceness needs no privilege; only Linux threads (the
+    ``/proc`` task list) are touched, threads created later are not.
+
+    Parameters
+    ----------
+    niceness : int
+        Niceness to set, 0-19 (0: leave the threads alone).
+    task_dir : str, optional
+        Where the threads are listed (tests pass another).
+
+    Returns
+    -------
+    list of (str, str)
+        (logger level, text) lines to log: the threads set, or why none was.
+
+    """
+    if niceness <= 0:
+        return []
+    done, failed = [], []
+    try:
+        tasks = sorted(os.listdir(task_dir), key=int)
+    except (OSError, ValueError):
+        return [('info', 'receive_thread_niceness: no thread list here (not Linux?): '
+                         'DDS receive threads left alone')]
+    for tid in tasks:
+        try:
+            with open(os.path.join(task_dir, tid, 'comm')) as f:
+                name = f.read().strip()
+        except OSError:
+            continue                                     # the thread ended meanwhile
+        if not name.startswith(RECEIVE_THREAD_PREFIXES) or name in _NOT_RECEIVE:
+            continue
+        try:
+            os.setpriority(os.PRIO_PROCESS, int(tid), int(niceness))
+            done.append(name)
+        except OSError as exc:
+            failed.append(f'{name} ({exc.strerror})')
+    if not done and not failed:
+        return [('info', 'receive_thread_niceness: no DDS receive thread found (names '
+                         f"{', '.join(RECEIVE_THREAD_PREFIXES)}*): left alone")]
+    out = []
+    if done:
+        out.append(('info', f"DDS receive threads {', '.join(done)} at niceness {niceness}: "
+                            'under CPU contention the loop thread runs first'))
+    if failed:
+        out.append(('warning', f'receive_thread_niceness {niceness} not set on '
+                               f"{', '.join(failed)}"))
+    return out

@@ -202,6 +202,9 @@ class SimNode(Node):
             # made since (20-40 ms of held GIL otherwise, stretched under CPU contention)
             gc.collect()
             gc.freeze()
+            for level, text in realtime_loop.nice_receive_threads(
+                    v['receive_thread_niceness']):
+                getattr(self.get_logger(), level)(text)
             self._thread = threading.Thread(target=self._run_loop, name='sim_loop',
                                             daemon=True)
             self._thread.start()
