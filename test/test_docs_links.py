@@ -132,3 +132,31 @@ def test_architecture_lists_every_module():
     listed = set(re.findall(r'^\| `([\w/]+\.py)` \|', doc, flags=re.M))
     assert not modules - listed, f'missing in docs/architecture.md: {sorted(modules - listed)}'
     assert not listed - modules, f'gone but listed: {sorted(listed - modules)}'
+
+
+IMPORT = re.compile(r'^\s*(?:from (shaftbeam_ros[\w.]*) import ([\w, ]+)'
+                    r'|import (shaftbeam_ros[\w.]*))', flags=re.M)
+
+
+def test_the_imports_the_docs_show_exist():
+    """Every ``from shaftbeam_ros... import ...`` in README.md and docs/*.md resolves."""
+    import importlib
+    checked, bad = 0, []
+    for path in [ROOT / 'README.md', *sorted((ROOT / 'docs').glob('*.md'))]:
+        for m in IMPORT.finditer(path.read_text()):
+            module = m.group(1) or m.group(3)
+            names = [n.strip() for n in (m.group(2) or '').split(',') if n.strip()]
+            try:
+                mod = importlib.import_module(module)
+            except ImportError as exc:
+                bad.append(f'{path.name}: {m.group(0).strip()} ({exc})')
+                continue
+            for name in names:
+                checked += 1
+                if not hasattr(mod, name):
+                    try:
+                        importlib.import_module(f'{module}.{name}')
+                    except ImportError:
+                        bad.append(f'{path.name}: {m.group(0).strip()} ({name} not there)')
+    assert checked >= 10, f'only {checked} imported names found: is the pattern right?'
+    assert not bad, bad
