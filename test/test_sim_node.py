@@ -417,3 +417,25 @@ def test_realtime_node_nices_its_dds_receive_threads_only(ros_domain):
     assert receive and all(v == [10] * len(v) for v in receive.values()), nice
     assert all(x == 0 for n, v in nice.items() if n not in receive for x in v), nice
     assert sim.returncode == 0, sim.describe()
+
+
+@pytest.mark.parametrize('lockstep, depth, expected', [
+    (False, None, 1), (True, None, 10), (False, 7, 7), (True, 3, 3)])
+def test_command_queue_depth_by_mode(ros_domain, lockstep, depth, expected):
+    """command_qos_depth 0 (default): 1 in real time (newest wins), 10 in lockstep."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+    from shaftbeam_ros.ros.sim_node import SimNode
+
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=ros_domain)
+    overrides = [Parameter('lockstep', value=lockstep)]
+    if depth is not None:
+        overrides.append(Parameter('command_qos_depth', value=depth))
+    node = SimNode(context=ctx, parameter_overrides=overrides)
+    try:
+        assert node.command_qos.depth == expected
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)

@@ -238,9 +238,10 @@ PARAMETERS = (
     _s('command_qos_reliability', 'reliable', ('reliable', 'best_effort'), 'QoS of the '
        'joint_command / motor_command subscriptions (best_effort also accepts best-effort '
        'publishers)', group='qos'),
-    _i('command_qos_depth', 1, '-', 1, 10000, 'keep-last depth of the command '
-       'subscriptions (the newest command wins: 1 keeps only it; a deeper queue is taken '
-       'and counted superseded)', group='qos'),
+    _i('command_qos_depth', 0, '-', 0, 10000, 'keep-last depth of the command '
+       'subscriptions; 0 = 1 in real time (the newest command wins: a deeper queue is '
+       'taken and counted superseded) and 10 in lockstep (each command advances one '
+       'period: a burst waits in the queue)', group='qos'),
     _s('state_qos_reliability', 'reliable', ('reliable', 'best_effort'), 'QoS of the '
        'joint_states / beam_root_wrench / clock publishers (reliable also serves '
        'best-effort subscribers)', group='qos'),

@@ -68,6 +68,7 @@ _TYPES = {'sensor_msgs/msg/JointState': JointState,
 #: published topics with the state QoS (the others: keep-last 10, reliable)
 _STATE_TOPICS = ('joint_states', 'beam_root_wrench', 'clock')
 GIL_SWITCH_INTERVAL = 2e-4       # [s]
+LOCKSTEP_COMMAND_DEPTH = 10     # command_qos_depth 0 in lockstep: a burst of commands waits
 SERVICE_QUEUE_DEPTH = 1000       # requests a service can hold (a burst must not be dropped)
 
 
@@ -147,7 +148,9 @@ class SimNode(Node):
         # serialised state messages: one writer set for the loop thread, one for callbacks
         self._loop_writers, self._cb_writers = self._state_writers(), self._state_writers()
         state_qos = _qos(v['state_qos_reliability'], v['state_qos_depth'])
-        cmd_qos = _qos(v['command_qos_reliability'], v['command_qos_depth'])
+        self.command_qos = cmd_qos = _qos(
+            v['command_qos_reliability'],
+            v['command_qos_depth'] or (LOCKSTEP_COMMAND_DEPTH if self._lockstep else 1))
         pubs = {topic: self.create_publisher(
             _TYPES[type_name], topic, state_qos if topic in _STATE_TOPICS else 10)
             for topic, type_name in interface.PUBLISHED.items()}
