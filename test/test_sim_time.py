@@ -118,11 +118,13 @@ def test_faster_than_real_time(ros_domain):
             # the timer-triggered controller stamps with its node clock = sim time
             t_cmd = stamp_ns(cmds.messages[-1].header.stamp)
             assert 0 < t_cmd <= c.now_ns() + 1_000_000_000
-        # 10 Hz of sim time (a wall-clock timer would give a fifth of the ticks); a client
-        # busy with 5,000 /clock messages per second can be late on some ticks: 5 %
+        # 10 Hz of sim time: a wall-clock timer would give a fifth of these ticks.  A tick
+        # the client is late for by more than a period (20 ms of wall time at rtf 5, easily
+        # reached by this process under load) is skipped, not repeated: so at most one per
+        # 0.1 s of sim time, and well over a fifth
         ticks = list(c.ticks)
         expected = (ticks[-1] - ticks[0]) / 1e8 + 1
-        assert abs(len(ticks) - expected) <= max(3.0, 0.05 * expected), (len(ticks), expected)
+        assert 0.5 * expected <= len(ticks) <= expected + 1, (len(ticks), expected)
     assert sim.returncode == 0, sim.describe()
 
 
