@@ -303,7 +303,11 @@ def test_position_with_threshold_minus_one_keeps_the_watchdog_ok(ros_domain):
                             until=2.5)
     assert len(loop.sent) == len(loop.samples)
     assert loop.samples[-1][1][0] == pytest.approx(TARGET, abs=2e-5)
-    assert kv['watchdog'] == 'ok' and kv['fault'] == 'none' and status.level == status.OK
+    assert kv['watchdog'] == 'ok' and kv['fault'] == 'none' and int(kv['watchdog_trips']) == 0
+    # OK, or WARN for loop overruns only (a stall of the machine during the suite), never
+    # for the watchdog
+    assert status.level == status.OK or (status.level == status.WARN
+                                         and status.message == 'loop overruns'), status.message
 
 
 TORQUE = 0.002        # [N m] on bench_rig (J_T = 7.7e-3 kg m^2): < 1 rad in 2.5 s
