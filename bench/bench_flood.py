@@ -17,10 +17,9 @@ Benchmark: sim_node at 1 kHz real time under a flood of 4,096-name joint_command
 
 For each repetition, in the same run: ``baseline`` (sim_node, no commands), ``flood``
 (sim_node while a second process publishes a 4,096-name ``joint_command`` (81 KB) as fast as
-it can, raw CDR bytes prepared once), ``flood_nice0`` (the same with
-``receive_thread_niceness:=0``: the node's DDS receive threads compete with its loop as
-before that parameter) and, unless ``--no-old``, ``flood_old``: the same flood
-against the package of another commit (``--old-commit``, default the one before the bounded
+it can, raw CDR bytes prepared once), ``flood_nice10`` (the same with
+``receive_thread_niceness:=10``: the node's DDS receive threads yield to its loop) and,
+unless ``--no-old``, ``flood_old``: the same flood against the package of another commit (``--old-commit``, default the one before the bounded
 command reading), exported with ``git archive``.  Over a window of ``--duration`` seconds
 (after 1 s of warm-up) the node's own diagnostics give lost steps, overruns and the command
 counters; this process counts the joint_states it receives (raw, not decoded) and the CPU of
@@ -49,9 +48,9 @@ from common import (BENCH_DIR, dump_json, machine_info, md_table,  # noqa: I100
 
 NAMES = 4096
 RESULTS = os.path.join(BENCH_DIR, 'results')
-#: Extra sim_node parameters per scenario: ``flood_nice0`` is the flood with the DDS receive
-#: threads left at the loop's niceness (before receive_thread_niceness).
-SCENARIO_ARGS = {'flood_nice0': ['-p', 'receive_thread_niceness:=0']}
+#: Extra sim_node parameters per scenario: ``flood_nice10`` is the flood with the node's DDS
+#: receive threads at niceness 10 (``flood`` runs the defaults: 0, off).
+SCENARIO_ARGS = {'flood_nice10': ['-p', 'receive_thread_niceness:=10']}
 SIM_ARGS = ['--ros-args', '-p', 'marker_rate_hz:=0.0', '-p', 'diagnostics_rate_hz:=4.0',
             '-p', 'command_timeout:=0.0']
 
@@ -341,7 +340,7 @@ def bench_main(a):
            'duration_s': a.duration, 'load_before': list(os.getloadavg()), 'runs': []}
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     res['command_bytes'] = len(command_bytes())
-    scenarios = ['baseline', 'flood', 'flood_nice0'] + ([] if a.no_old else ['flood_old'])
+    scenarios = ['baseline', 'flood', 'flood_nice10'] + ([] if a.no_old else ['flood_old'])
     try:
         if not a.no_old:
             old_dir, res['old_commit'] = export_old(a.old_commit)

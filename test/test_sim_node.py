@@ -407,8 +407,8 @@ def _thread_niceness(pid):
 
 
 def test_realtime_node_nices_its_dds_receive_threads_only(ros_domain):
-    """receive_thread_niceness (10) on the DDS receive threads; the loop stays at 0."""
-    with spawn_node(SIM) as sim:                                # the default
+    """receive_thread_niceness 10 on the DDS receive threads; the loop stays at 0."""
+    with spawn_node(SIM, ['-p', 'receive_thread_niceness:=10']) as sim:
         wait_until(lambda: 'at niceness 10' in ''.join(sim.output()),
                    what='the niceness log line')
         nice = _thread_niceness(sim.pid)

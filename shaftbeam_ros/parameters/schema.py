@@ -221,9 +221,10 @@ PARAMETERS = (
        'off)', ro=True, group='loop'),
     _i('rt_priority', 0, '-', 0, 99, 'SCHED_FIFO priority of the loop thread (0 = normal '
        'scheduling; needs CAP_SYS_NICE; ignored with realtime_factor 0)', group='loop'),
-    _i('receive_thread_niceness', 10, '-', 0, 19, 'real time: niceness given to this '
-       "process's DDS receive threads, so that under CPU contention the loop thread runs "
-       'first (commands then wait in DDS; 0 = leave them alone)', group='loop'),
+    _i('receive_thread_niceness', 0, '-', 0, 19, 'real time: niceness given to this '
+       "process's DDS receive threads, so that under a command flood the loop thread runs "
+       'first (0 = leave them alone; under general load a niced thread holding a DDS lock '
+       'the loop needs can stall it)', group='loop'),
     _s('executor', 'events', ('events', 'single_threaded', 'multi_threaded'), 'executor '
        'that runs the callbacks (main() only)', group='loop'),
     # -- outputs
