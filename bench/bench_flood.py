@@ -19,13 +19,14 @@ For each repetition, in the same run: ``baseline`` (sim_node, no commands), ``fl
 (sim_node while a second process publishes a 4,096-name ``joint_command`` (81 KB) as fast as
 it can, raw CDR bytes prepared once), ``flood_nice10`` (the same with
 ``receive_thread_niceness:=10``: the node's DDS receive threads yield to its loop) and,
-unless ``--no-old``, ``flood_old``: the same flood against the package of another commit (``--old-commit``, default the one before the bounded
-command reading), exported with ``git archive``.  Over a window of ``--duration`` seconds
-(after 1 s of warm-up) the node's own diagnostics give lost steps, overruns and the command
-counters; this process counts the joint_states it receives (raw, not decoded) and the CPU of
-both children comes from /proc.  The sender reports what it sent and at what rate.  An idle
-probe (a third process that only sleeps 1 ms at a time) records the machine's own stalls in
-the same window, so that a loss of the node can be told from a stall of the machine.
+unless ``--no-old``, ``flood_old``: the same flood against the package of another commit
+(``--old-commit``, default the one before the bounded command reading), exported with ``git
+archive``. Over a window of ``--duration`` seconds (after 1 s of warm-up) the node's own
+diagnostics give lost steps, overruns and the command counters; this process counts the
+joint_states it receives (raw, not decoded) and the CPU of both children comes from /proc.
+The sender reports what it sent and at what rate. An idle probe (a third process that only
+sleeps 1 ms at a time) records the machine's own stalls in the same window, so that a loss
+of the node can be told from a stall of the machine.
 
 Every child runs with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a domain id of
 ``--domains`` (default 161-190), one per scenario.  Results: bench/results/flood.json and
