@@ -476,9 +476,11 @@ class RosClient:
     def close(self):
         """Stop the executor thread and shut the context down."""
         self.executor.shutdown(timeout_sec=2.0)
+        # the spin thread first: a node destroyed under a running wait set made it raise
+        # AttributeError ('NoneType' object has no attribute 'handle') in full-suite runs
+        self._thread.join(timeout=5.0)
         self.node.destroy_node()
         self.context.try_shutdown()
-        self._thread.join(timeout=5.0)
 
     def __enter__(self):
         """Return self."""
