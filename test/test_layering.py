@@ -34,7 +34,7 @@ ROOT = Path(__file__).resolve().parents[1] / PACKAGE
 LAYERS = {'physics': 0, 'sim': 1, 'parameters': 2, 'control': 2, 'bags': 3, 'ros': 4,
           'tools': 5}
 #: Top-level modules every layer may import; they import no layer.
-BASE = {'__init__', '_share', '_validate', 'interface', 'progress'}
+BASE = {'__init__', '_paramspec', '_share', '_validate', 'interface', 'progress'}
 #: The only layer that may talk ROS.
 ROS_LAYER = 'ros'
 ROS_PREFIXES = ('rclpy', 'rosidl')

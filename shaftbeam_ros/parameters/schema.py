@@ -24,30 +24,14 @@ files that carry values are read by :mod:`shaftbeam_ros.parameters.files`, and a
 dict becomes a simulator configuration in :mod:`shaftbeam_ros.parameters.build`.
 """
 
-from dataclasses import dataclass
 import math
 
+from .._paramspec import check, ParamSpec
 from ..physics.params import SHAFT_END_INERTIA
 from ..sim.config import COMMAND_MODES, ENCODER_MODES, LIMIT_POLICIES, ROOT_LOAD_MODELS
 
 DEFAULT_PRESET = 'paper_fig6'
 INF = math.inf
-
-
-@dataclass(frozen=True)
-class ParamSpec:
-    """One sim_node parameter: its type, default, range or choices, unit and meaning."""
-
-    name: str
-    type: str  # noqa: A003  'double', 'integer', 'string' or 'bool'
-    default: object
-    unit: str
-    description: str
-    lo: float = None
-    hi: float = None
-    choices: tuple = None
-    read_only: bool = False
-    group: str = ''
 
 
 def _d(name, default, unit, lo, hi, desc, ro=False, group=''):
@@ -225,6 +209,19 @@ PARAMETERS = (
        "process's DDS receive threads, so that under a command flood the loop thread runs "
        'first (0 = leave them alone; under general load a niced thread holding a DDS lock '
        'the loop needs can stall it)', group='loop'),
+    _s('controller', '', None, 'a control law run inside the loop, no DDS in between: a '
+       'shipped law (step_commander, pd_controller, shear_feedback_controller) or '
+       '"package.module:Class"; each period its command comes from the state just '
+       'published and is held over the next period, as from an external controller, and is '
+       'published on joint_command; empty = none (commands come from joint_command / '
+       'motor_command; with a law those topics are not subscribed)', group='loop'),
+    _s('controller_parameters', '', None, 'YAML mapping of the law parameters (those of '
+       'the controller node of that name, e.g. "{k_f: -0.0576, sequence: {segments: '
+       '[{type: step, at: 0.2, to: 0.3}]}}"); its command_mode is the sim command_mode',
+       group='loop'),
+    _d('end_time', 0.0, 's', 0.0, 1.0e9, 'with a controller: the loop pauses when sim time '
+       'reaches this (0 = never); in lockstep with a controller the loop runs periods back '
+       'to back until then', ro=True, group='loop'),
     _s('executor', 'events', ('events', 'single_threaded', 'multi_threaded'), 'executor '
        'that runs the callbacks (main() only)', group='loop'),
     # -- outputs
@@ -246,8 +243,9 @@ PARAMETERS = (
     _s('state_qos_reliability', 'reliable', ('reliable', 'best_effort'), 'QoS of the '
        'joint_states / beam_root_wrench / clock publishers (reliable also serves '
        'best-effort subscribers)', group='qos'),
-    _i('state_qos_depth', 10, '-', 1, 10000, 'keep-last depth of the state publishers',
-       group='qos'),
+    _i('state_qos_depth', 10, '-', 1, 1000000, 'keep-last depth of the state publishers '
+       '(a lockstep sim with a law inside outruns its subscribers: a deep queue keeps '
+       'every state for them)', group='qos'),
 )
 
 SPEC = {p.name: p for p in PARAMETERS}
@@ -297,29 +295,7 @@ def check_value(name, value):
     spec = SPEC.get(name)
     if spec is None:
         raise ValueError('unknown parameter')
-    t = spec.type
-    if t == 'double':
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ValueError(f'must be a floating-point number [{spec.unit}], got {value!r}')
-        v = float(value)          # an integer is taken as a double, as sim_node does
-        if math.isnan(v) or not spec.lo <= v <= spec.hi:
-            raise ValueError(f'must be in [{spec.lo:g}, {spec.hi:g}] {spec.unit}, got {v!r}')
-        return v
-    if t == 'integer':
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ValueError(f'must be an integer [{spec.unit}], got {value!r}')
-        if not spec.lo <= value <= spec.hi:
-            raise ValueError(f'must be in [{spec.lo}, {spec.hi}], got {value!r}')
-        return value
-    if t == 'bool':
-        if not isinstance(value, bool):
-            raise ValueError(f'must be true or false, got {value!r}')
-        return value
-    if not isinstance(value, str):
-        raise ValueError(f'must be a string, got {value!r}')
-    if spec.choices and value not in spec.choices:
-        raise ValueError(f'must be one of {", ".join(spec.choices)}, got {value!r}')
-    return value
+    return check(spec, value)
 
 
 def _fmt(v):

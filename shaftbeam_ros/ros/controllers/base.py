@@ -61,9 +61,10 @@ from sensor_msgs.msg import JointState
 from . import wire
 from ..cdr import strip_padding
 from ..executors import make_executor
+from ..node_params import descriptor
 from ... import interface
+from ...control import catalog
 from ...control.law import JOINT_FIELDS, RigState, stamp_seconds, StepLaw
-from ...control.trajectory import Trajectory
 
 FALLBACK_MAX_BYTES = 32768       # bytes the fast readers decline go to rclpy up to this size
 _ARRAYS = ('position', 'velocity', 'effort')
@@ -144,22 +145,12 @@ class CommandNode(Node):
     def __init__(self, node_name, **kwargs):
         super().__init__(node_name, **kwargs)
         p = self.declare_parameter
-        p('command_mode', 'position', describe(
-            "'position': command = servo reference theta_ref [rad] (joint_command position); "
-            "'torque': command = motor torque [N m] (joint_command effort)",
-            choices=('position', 'torque')))
+        for spec in catalog.COMMON:          # what a law takes: mode and target sequence
+            p(spec.name, spec.default, descriptor(spec))
         p('trigger', 'state', describe(
             "'state': one command per joint_states (stamped with it); 'timer': publish at "
             'command_rate_hz', choices=('state', 'timer')))
         p('command_rate_hz', 1000.0, describe('timer trigger rate [Hz]', 0.1, 100000.0))
-        p('step_value', 0.0, describe(
-            'step target when no sequence is given [rad or N m] (paper: pi/2 rad)',
-            -1.0e6, 1.0e6))
-        p('step_time', 0.0, describe('time of that step from the start [s]', 0.0, 1.0e6))
-        p('sequence', '', describe(
-            'YAML command sequence {initial, segments: [...]} (shaftbeam_ros.control.trajectory); '
-            'overrides step_value'))
-        p('sequence_file', '', describe('YAML file with the sequence (overrides sequence)'))
         p('qos_reliability', 'reliable', describe(
             'QoS reliability of joint_command and the inputs',
             choices=('reliable', 'best_effort')))
@@ -172,15 +163,7 @@ class CommandNode(Node):
         self.trigger = g('trigger').value
         if self.trigger not in ('state', 'timer'):
             raise ValueError(f"trigger must be 'state' or 'timer', got {self.trigger!r}")
-        if g('sequence_file').value:
-            self.trajectory = Trajectory.from_file(g('sequence_file').value)
-        elif g('sequence').value:
-            try:
-                self.trajectory = Trajectory.from_yaml(g('sequence').value)
-            except ValueError as exc:
-                raise ValueError(f'parameter sequence: {exc}') from None
-        else:
-            self.trajectory = Trajectory.step(g('step_value').value, g('step_time').value)
+        self.trajectory = catalog.trajectory(self.law_values(catalog.COMMON))
         rel = ReliabilityPolicy.RELIABLE if g('qos_reliability').value == 'reliable' else \
             ReliabilityPolicy.BEST_EFFORT
         self._qos = QoSProfile(depth=g('qos_depth').value, reliability=rel)
@@ -205,6 +188,32 @@ class CommandNode(Node):
             self.create_timer(1.0 / g('command_rate_hz').value, self._on_timer)
 
     # ------------------------------------------------------------------- the law
+    def declare_law(self, name):
+        """
+        Declare the parameters of a shipped law (besides :data:`catalog.COMMON`); build it.
+
+        Parameters
+        ----------
+        name : str
+            Its name in :data:`shaftbeam_ros.control.catalog.LAWS`.
+
+        Returns
+        -------
+        Law
+            The law, built by :func:`shaftbeam_ros.control.catalog.build` from the node's
+            parameter values (what sim_node's ``controller`` builds from the same values).
+
+        """
+        entry = catalog.LAWS[name]
+        for spec in entry.parameters:
+            if not self.has_parameter(spec.name):
+                self.declare_parameter(spec.name, spec.default, descriptor(spec))
+        return catalog.build(name, self.law_values(entry.parameters))
+
+    def law_values(self, specs):
+        """Return {name: value} of the node's parameters of those specs."""
+        return {spec.name: self.get_parameter(spec.name).value for spec in specs}
+
     @property
     def law(self):
         """Return the node's control law: its update(t, state) gives each command."""

@@ -27,8 +27,7 @@ law is memoryless, so the next valid state gets exactly its PD torque.
 
 import sys
 
-from .base import CommandNode, describe, run
-from ...control.law import PdLaw
+from .base import CommandNode, run
 
 
 class PdController(CommandNode):
@@ -36,15 +35,8 @@ class PdController(CommandNode):
 
     def __init__(self, node_name='pd_controller', **kwargs):
         super().__init__(node_name, **kwargs)
-        p = self.declare_parameter
-        p('kp', 1.0, describe('proportional gain k_p [N m/rad]', 0.0, 1.0e6))
-        p('kd', 0.1, describe('derivative gain k_d [N m s/rad]', 0.0, 1.0e6))
-        p('torque_limit', 0.0, describe('|torque| saturation [N m] (0 = none)', 0.0, 1.0e6))
+        self.law = self.declare_law('pd_controller')
         g = self.get_parameter
-        if self.mode != 'torque':
-            raise ValueError('pd_controller commands a torque: set command_mode to torque')
-        self.law = PdLaw(self.trajectory, g('kp').value, g('kd').value,
-                         g('torque_limit').value)
         self.get_logger().info(f"PD k_p = {g('kp').value:g} N m/rad, k_d = "
                                f"{g('kd').value:g} N m s/rad, trigger {self.trigger}")
 

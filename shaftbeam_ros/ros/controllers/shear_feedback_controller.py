@@ -36,9 +36,7 @@ object runs offline: :func:`shaftbeam_ros.control.closed_loop.run`).
 
 import sys
 
-from .base import CommandNode, describe, run
-from ...control.law import ShearLaw
-from ...control.laws import ShearGains
+from .base import CommandNode, run
 
 
 class ShearFeedbackController(CommandNode):
@@ -46,28 +44,9 @@ class ShearFeedbackController(CommandNode):
 
     def __init__(self, node_name='shear_feedback_controller', **kwargs):
         super().__init__(node_name, **kwargs)
-        p = self.declare_parameter
-        p('k_f', 0.0, describe('shear gain k_f: rad/N (position mode) or N m/N (torque '
-                               'mode); 0 = feedback off', -1.0e6, 1.0e6))
-        p('k_r', 0.0, describe('shear-rate gain k_r: rad s/N or N m s/N', -1.0e6, 1.0e6))
-        p('rate_filter', 0.005, describe('time constant of the shear-rate filter [s]',
-                                         1.0e-6, 10.0))
-        p('kp', 0.0, describe('torque mode: PD proportional gain [N m/rad]', 0.0, 1.0e6))
-        p('kd', 0.0, describe('torque mode: PD derivative gain [N m s/rad]', 0.0, 1.0e6))
-        p('command_limit', 0.0, describe('|command| saturation [rad or N m] (0 = none)',
-                                         0.0, 1.0e6))
-        p('shear_source', 'wrench', describe(
-            "'wrench': beam_root_wrench force.y; 'joint_states': effort of beam_tip",
-            choices=('wrench', 'joint_states')))
-        g = self.get_parameter
-        self.source = g('shear_source').value
-        if self.source not in ('wrench', 'joint_states'):
-            raise ValueError(f'shear_source must be wrench or joint_states, got {self.source!r}')
-        gains = ShearGains(k_f=g('k_f').value, k_r=g('k_r').value,
-                           rate_filter=g('rate_filter').value, k_p=g('kp').value,
-                           k_d=g('kd').value)
-        self.law = ShearLaw(self.trajectory, gains, self.mode, g('command_limit').value,
-                            self.source)
+        self.law = self.declare_law('shear_feedback_controller')
+        self.source = self.law.source
+        gains = self.law.gains
         self.get_logger().info(
             f'{self.mode} mode: k_f = {gains.k_f:g}, k_r = {gains.k_r:g}, T_f = '
             f'{gains.rate_filter:g} s, k_p = {gains.k_p:g}, k_d = {gains.k_d:g}; shear from '

@@ -36,7 +36,6 @@ import json
 import sys
 
 from .base import CommandNode, describe, run  # noqa: F401 - the base's old home
-from ...control.law import StepLaw
 
 
 class StepCommander(CommandNode):
@@ -44,7 +43,7 @@ class StepCommander(CommandNode):
 
     def __init__(self, node_name='step_commander', **kwargs):
         super().__init__(node_name, **kwargs)
-        self.law = StepLaw(self.trajectory, self.mode)
+        self.law = self.declare_law('step_commander')
         self.get_logger().info(
             f'{self.mode} mode, trigger {self.trigger}: sequence '
             f'{json.dumps(self.trajectory.as_mapping())}')
