@@ -51,6 +51,10 @@ DYNAMIC_OK = {
     ('ros.recorder', '_msg_class'): 'type names from the graph are checked against the '
                                     'Jazzy type store (standard message packages) before '
                                     'import',
+    ('control.catalog', 'build'): "a user law ('package.module:Class') is named only by "
+                                  'whoever starts the run (read-only sim_node parameter, a '
+                                  'scenario or batch file): never from the graph (checked '
+                                  'below); the name must be a dotted module path',
 }
 #: command entry points that may touch DDS
 COMMANDS = {('ros.sim_node', 'main'), ('ros.experiment', 'main'),
@@ -186,6 +190,35 @@ def test_the_guarded_dynamic_import_refuses_names_from_the_network():
         assert _msg_class('sensor_msgs/msg/JointState').__name__ == 'JointState'
         row.outcome = (f'{len(refused)} unknown / malformed type names refused without '
                        'importing anything; standard types still recorded')
+
+
+@pytest.mark.ros
+def test_a_user_law_cannot_be_named_over_the_graph(ros_domain):
+    """Refuse controller / controller_parameters over set_parameters (read-only)."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+    from shaftbeam_ros.control import catalog
+    from shaftbeam_ros.ros.sim_node import SimNode
+    with case('security', 'a user law named at runtime (set_parameters controller)') as row:
+        for name in ('../evil:X', 'os.path:join;rm', '/tmp/x:Y', 'a b:C', ':C', 'mod:'):
+            with pytest.raises(ValueError, match='package.module:Class'):
+                catalog.build(name, {})
+        ctx = Context()
+        rclpy.init(context=ctx, domain_id=ros_domain)
+        try:
+            node = SimNode(context=ctx, parameter_overrides=[
+                Parameter('lockstep', value=True), Parameter('marker_rate_hz', value=0.0)])
+            try:
+                res = node.set_parameters([Parameter('controller', value='antigravity:X'),
+                                           Parameter('controller_parameters', value='{}')])
+                assert not any(r.successful for r in res), res
+                assert node.law_loop is None and 'antigravity' not in sys.modules
+            finally:
+                node.destroy_node()
+        finally:
+            rclpy.try_shutdown(context=ctx)
+        row.outcome = 'refused (read-only); malformed module paths refused before any import'
 
 
 def test_yaml_tags_never_construct_python_objects(tmp_path):

@@ -168,27 +168,82 @@ def _time(steps, rate):
     return stamp_seconds(sec, nsec)
 
 
+class LawInLoop:
+    """
+    A law closing the loop on a :class:`Simulator`, one control period at a time.
+
+    What :func:`run` does on its reference path and sim_node does with its ``controller``
+    parameter (no DDS in between): :meth:`hold_next` gives the law the simulator's current
+    output (the state just published, stamp t_k; ``wrench_shear`` = its root shear, as
+    beam_root_wrench carries it) and holds the command it returns, checked by the simulator
+    (clamp / reject, counted), over the next period [t_k, t_k+1).  A refused sample (NaN)
+    holds nothing: the previous command stays and the watchdog runs on.
+
+    Parameters
+    ----------
+    law : shaftbeam_ros.control.law.Law
+        The law (not reset here).
+
+    Attributes
+    ----------
+    answered, refused : int
+        Samples that got a command (finite, accepted or not by the simulator) / got NaN.
+
+    """
+
+    def __init__(self, law):
+        self.law = law
+        self.state = RigState()
+        self.answered = self.refused = 0
+
+    def reset(self):
+        """Reset the law (a simulator reset starts it again)."""
+        self.law.reset()
+
+    def hold_next(self, sim):
+        """
+        Ask the law for the command of the next period and hold it in the simulator.
+
+        Parameters
+        ----------
+        sim : Simulator
+            The simulator, at the instant of the sample (the caller holds its lock).
+
+        Returns
+        -------
+        float
+            What the law returned [rad or N m] (NaN: refused, nothing held).
+
+        """
+        vals = sim.y.tolist()
+        state = self.state
+        state.set_outputs(vals)
+        state.wrench_shear = vals[11]
+        sec, nsec = divmod(sim.sim_time_ns, NS_PER_S)
+        u = self.law.update(stamp_seconds(sec, nsec), state)
+        if math.isfinite(u):
+            self.answered += 1
+            ok, v, _ = sim.check_command(u)
+            if ok:
+                sim.hold(v)
+        else:
+            self.refused += 1
+        return u
+
+
 def _run_simulator(sim, law, periods):
     """Step a Simulator period by period (every option and fault of the simulator)."""
     y_out, t_out, cmd, held = _buffers(periods)
-    state = RigState()
-    update, check, hold, advance = law.update, sim.check_command, sim.hold, sim.advance_period
-    isfinite = math.isfinite
+    loop = LawInLoop(law)
+    hold_next, advance = loop.hold_next, sim.advance_period
     rate = sim.config.physics_rate_hz
     y = sim.y
     for k in range(periods + 1):
-        vals = y.tolist()
         y_out[k] = y
-        t = t_out[k] = _time(sim.steps, rate)
+        t_out[k] = _time(sim.steps, rate)
         if k == periods:
             break
-        state.set_outputs(vals)
-        state.wrench_shear = vals[11]
-        u = cmd[k] = update(t, state)
-        if isfinite(u):
-            ok, v, _ = check(u)
-            if ok:
-                hold(v)
+        cmd[k] = hold_next(sim)
         y = advance()
         held[k] = sim.command
     counts = dict(sim.command_counts, watchdog_trips=sim.watchdog_trips,

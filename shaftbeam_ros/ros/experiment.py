@@ -23,6 +23,8 @@ Usage::
 
     ros2 run shaftbeam_ros experiment shear_feedback_on --out bags/on
     python -m shaftbeam_ros.ros.experiment scenarios/paper_fig6.yaml --storage sqlite3 --json
+    ros2 run shaftbeam_ros experiment shear_feedback_on --controller-in sim   # no DDS in the loop
+    ros2 run shaftbeam_ros experiment shear_feedback_on --controller-in offline   # no ROS
 """
 
 import argparse
@@ -36,7 +38,8 @@ import rclpy
 from rclpy.signals import SignalHandlerOptions
 
 from .experiment_result import summary
-from .experiment_run import DEFAULT_WATCHDOG, on_signal, run_experiment
+from .experiment_run import (check_controller_in, CONTROLLER_IN, DEFAULT_WATCHDOG, on_signal,
+                             run_experiment)
 from .. import _validate
 from ..parameters import scenario as scenario_mod
 from ..progress import status_line
@@ -57,6 +60,10 @@ def main(args=None):
     ap.add_argument('--log-time', choices=('sim', 'receive'), default='sim',
                     help='bag log time: sim = the header stamps (sim time; other topics at '
                     'the newest sim time), receive = wall-clock receive time (default sim)')
+    ap.add_argument('--controller-in', choices=CONTROLLER_IN, default='node',
+                    help="where the scenario's control law runs: its controller node over "
+                    'topics (default), inside sim_node (no DDS in the loop; lockstep: '
+                    'periods back to back) or offline (no ROS); the same bag format')
     ap.add_argument('--json', action='store_true',
                     help='print the result as one JSON line on stdout (last line)')
     ap.add_argument('--progress', action='store_true',
@@ -76,6 +83,7 @@ def main(args=None):
         if ns.duration is not None:
             from dataclasses import replace
             scn = replace(scn, duration=scenario_mod._positive('--duration', ns.duration))
+        check_controller_in(scn, ns.controller_in)
     except (OSError, ValueError) as exc:
         print(f'experiment: error: {exc}', file=sys.stderr)
         return 2
@@ -85,7 +93,9 @@ def main(args=None):
         return 2
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     sys.setswitchinterval(2e-4)      # the sim loop thread must get the GIL within 1 ms
-    rclpy.init(args=['experiment'] + ros_args, signal_handler_options=SignalHandlerOptions.NO)
+    if ns.controller_in != 'offline':
+        rclpy.init(args=['experiment'] + ros_args,
+                   signal_handler_options=SignalHandlerOptions.NO)
     progress = status_line(sys.stderr, force=ns.progress, quiet=ns.quiet)
 
     def log(text):
@@ -95,7 +105,7 @@ def main(args=None):
             print(text, flush=True)
     try:
         result = run_experiment(scn, out, ns.storage, log, ns.watchdog, progress,
-                                ns.log_time)
+                                ns.log_time, ns.controller_in)
     except ValueError as exc:
         print(f'experiment: error: {exc}', file=sys.stderr)
         return 1

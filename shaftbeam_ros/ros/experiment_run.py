@@ -49,14 +49,17 @@ import time
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
+import yaml
 
 from . import controller_child
 from .experiment_result import command_stats, periods_up_to
 from .recorder import Recorder, STATE_TOPICS
 from ..bags import bag_io
+from ..control import catalog
 
 DEFAULT_WATCHDOG = 5.0            # [s] without a new joint_states before the run is failed
 CONNECT_TIMEOUT = 60.0            # [s] for the controller to be matched with the graph
+MAX_STATE_QUEUE = 1000000         # schema's state_qos_depth range
 DRAIN_TIMEOUT = 20.0              # [s] for the recorder to receive what was published
 
 #: Set by SIGINT / SIGTERM: the run stops in order whatever it is doing.
@@ -87,17 +90,31 @@ def _wait(cond, timeout, alive=lambda: True, stoppable=True):
     return cond()
 
 
-def _sim_overrides(scn):
+def _sim_overrides(scn, controller_in='node'):
     vals = dict(scn.sim_parameters())
     vals.setdefault('state_qos_depth', 10000)
+    if controller_in == 'sim':
+        # the law inside the sim: it runs (lockstep: back to back) and pauses at duration
+        vals['controller'] = scn.controller
+        vals['controller_parameters'] = yaml.safe_dump(
+            catalog.law_parameters(scn.controller_parameters, scn.command_mode))
+        vals['end_time'] = float(scn.duration)
+        if scn.values['lockstep']:      # periods back to back outrun the recorder: queue all
+            v = scn.values
+            periods = periods_up_to(round(scn.duration * 1e9), int(v['physics_rate_hz']),
+                                    int(v['physics_rate_hz']) // int(v['publish_rate_hz']))
+            vals['state_qos_depth'] = max(vals['state_qos_depth'],
+                                          min(periods + 16, MAX_STATE_QUEUE))
     return [Parameter(k, value=v) for k, v in vals.items()]
 
 
 class _Experiment:
     """One run: the recorder, the controller process and the sim, started and stopped."""
 
-    def __init__(self, scn, writer, watchdog, progress, log_time='sim'):
+    def __init__(self, scn, writer, watchdog, progress, log_time='sim', controller_in='node'):
         self.scn = scn
+        self.controller_in = controller_in
+        self.in_sim = controller_in == 'sim' and scn.controller != 'none'
         self.log_time = log_time
         self.writer = writer
         self.progress = progress
@@ -114,8 +131,10 @@ class _Experiment:
         self.watchdog = float(watchdog)
         if not self.lockstep and self.rtf > 0.0:
             self.watchdog = max(self.watchdog, 3.0 * self.period_s / self.rtf)
-        self.trigger = scn.controller_parameters.get('trigger', 'state')
-        self.result = {'scenario': scn.name, 'bag': writer.path, 'interrupted': False}
+        self.trigger = 'state' if self.in_sim else \
+            scn.controller_parameters.get('trigger', 'state')
+        self.result = {'scenario': scn.name, 'bag': writer.path, 'interrupted': False,
+                       'controller_in': controller_in}
         self.proc = self.sim = self.executor = self.recorder = None
         self.sim_started = None
         self.sim_end_ns = 0
@@ -135,7 +154,9 @@ class _Experiment:
             self.writer.write_string('/experiment/scenario', meta,
                                      0 if self.log_time == 'sim' else None)
             rel = {t: scn.values['state_qos_reliability'] for t in STATE_TOPICS}
-            if scn.controller != 'none':
+            if self.in_sim:
+                rel['joint_command'] = scn.values['state_qos_reliability']
+            elif scn.controller != 'none':
                 rel['joint_command'] = scn.controller_qos_reliability
             stamped = ('joint_command',) if (scn.controller != 'none' and
                                              self.trigger == 'state') else ()
@@ -147,7 +168,7 @@ class _Experiment:
                                     daemon=True)
             spin.start()
             self.threads.append(spin)
-            if scn.controller != 'none' and not STOP.is_set():
+            if scn.controller != 'none' and not self.in_sim and not STOP.is_set():
                 _PHASE[0] = 'controller connect'
                 if not self._start_controller(log):
                     return
@@ -197,7 +218,7 @@ class _Experiment:
 
     def _start_sim(self):
         from .sim_node import SimNode
-        self.sim = SimNode(parameter_overrides=_sim_overrides(self.scn))
+        self.sim = SimNode(parameter_overrides=_sim_overrides(self.scn, self.controller_in))
         self.sim_started = time.monotonic()
         self.executor.add_node(self.sim)
 
@@ -209,8 +230,9 @@ class _Experiment:
             while True:
                 if STOP.is_set() or not rclpy.ok():
                     break
-                if sim.sim.sim_time_ns >= self.duration_ns:
-                    break
+                if sim.sim.sim_time_ns >= self.duration_ns and (
+                        not self.in_sim or sim.ended):
+                    break                 # (a law inside also answered the last state)
                 if self.writer.error is not None:
                     break                 # disk full: stop now, keep what is recorded
                 if proc is not None and proc.poll() is not None:
@@ -414,8 +436,43 @@ class _Experiment:
             res['not_recorded'] = {k.lstrip('/'): v for k, v in self.writer.dropped.items()}
 
 
+CONTROLLER_IN = ('node', 'sim', 'offline')
+
+
+def check_controller_in(scn, controller_in):
+    """
+    Check that a scenario can run its controller that way; build its law once.
+
+    Parameters
+    ----------
+    scn : shaftbeam_ros.parameters.scenario.Scenario
+        The scenario.
+    controller_in : {'node', 'sim', 'offline'}
+        Where the control law runs: its own node over topics, inside sim_node, or offline
+        (no ROS).
+
+    Raises
+    ------
+    ValueError
+        With the reason (unknown way, no controller to move, a node-only parameter, a
+        parameter the law refuses).
+
+    """
+    if controller_in not in CONTROLLER_IN:
+        raise ValueError(f'--controller-in must be one of {", ".join(CONTROLLER_IN)}, got '
+                         f'{controller_in!r}')
+    if controller_in == 'node':
+        return
+    if scn.controller == 'none' and controller_in == 'sim':
+        raise ValueError(f'--controller-in sim: scenario {scn.name} has no controller '
+                         '(controller.type none)')
+    if scn.controller != 'none':
+        catalog.build(scn.controller,
+                      catalog.law_parameters(scn.controller_parameters, scn.command_mode))
+
+
 def run_experiment(scn, bag_path, storage=None, log=print, watchdog=DEFAULT_WATCHDOG,
-                   progress=None, log_time='sim'):
+                   progress=None, log_time='sim', controller_in='node'):
     """
     Run one scenario and record it.
 
@@ -437,6 +494,11 @@ def run_experiment(scn, bag_path, storage=None, log=print, watchdog=DEFAULT_WATC
     log_time : {'sim', 'receive'}
         Bag log time (see :class:`Recorder`): sim time (default; the bag's timeline is the
         sim's) or wall-clock receive time.
+    controller_in : {'node', 'sim', 'offline'}
+        Where the scenario's control law runs: as its controller node over topics
+        (default), inside sim_node (``controller`` parameter, no DDS in the loop), or
+        offline (:func:`shaftbeam_ros.control.closed_loop.run`, no ROS; the bag holds the
+        same topics and stamps; :mod:`shaftbeam_ros.ros.experiment_offline`).
 
     Returns
     -------
@@ -455,7 +517,14 @@ def run_experiment(scn, bag_path, storage=None, log=print, watchdog=DEFAULT_WATC
         writer = bag_io.BagWriter(bag_path, storage or scn.storage).open()
     except OSError as exc:
         raise ValueError(f'cannot create the bag {bag_path}: {exc.strerror or exc}') from None
-    exp = _Experiment(scn, writer, watchdog, progress, log_time)
+    if controller_in == 'offline':
+        from .experiment_offline import run_offline
+        result = run_offline(scn, writer, log, progress, stop=STOP.is_set)
+        if _SIGNALS:
+            result['interrupted'] = True
+            result['interrupted_in'] = _SIGNALS[0][1]
+        return result
+    exp = _Experiment(scn, writer, watchdog, progress, log_time, controller_in)
     exp.run(log)
     return exp.result
 

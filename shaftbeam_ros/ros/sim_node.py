@@ -47,10 +47,13 @@ from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import Marker
 
 from . import cdr, commands, diagnostics, node_params, realtime_loop, sim_services
+from .controllers.wire import CommandWriter
 from .executors import make_executor
 from .marker import BeamMarker
 from .realtime_loop import DeadlineSchedule
 from .. import interface
+from ..control import catalog
+from ..control.closed_loop import LawInLoop
 from ..interface import BEAM_ROOT_FRAME, JOINT_NAMES
 from ..parameters.schema import PresetError
 from ..sim.simulator import NS_PER_S, Simulator
@@ -68,8 +71,31 @@ _TYPES = {'sensor_msgs/msg/JointState': JointState,
 #: published topics with the state QoS (the others: keep-last 10, reliable)
 _STATE_TOPICS = ('joint_states', 'beam_root_wrench', 'clock')
 GIL_SWITCH_INTERVAL = 2e-4       # [s]
+NAN = float('nan')
 LOCKSTEP_COMMAND_DEPTH = 10     # command_qos_depth 0 in lockstep: a burst of commands waits
 SERVICE_QUEUE_DEPTH = 1000       # requests a service can hold (a burst must not be dropped)
+
+
+def _law_in_loop(values, mode):
+    """Build the ``controller`` law (None without one); PresetError with the reason."""
+    name = values['controller']
+    if not name:
+        return None
+    try:
+        params = catalog.parse_parameters(values['controller_parameters'])
+        given = params.get('command_mode', mode)
+        if given != mode:
+            raise ValueError(f'its command_mode {given!r} is not the command_mode of the '
+                             f'sim ({mode!r})')
+        if name in catalog.LAWS:
+            params['command_mode'] = mode
+        law = catalog.build(name, params)
+        if law.mode != mode:
+            raise ValueError(f'the law commands in {law.mode} mode, the sim is in {mode} mode')
+    except ValueError as exc:
+        raise PresetError(f'{name}: {exc}', key='controller') from None
+    law.reset()
+    return LawInLoop(law)
 
 
 def _qos(reliability, depth):
@@ -120,6 +146,7 @@ class SimNode(Node):
                 self.sim = Simulator(config)
             except ValueError as exc:        # the model of this set cannot be built
                 raise PresetError(str(exc)) from None
+            self.law_loop = _law_in_loop(self.values, config.command_mode)
         except Exception:
             super().destroy_node()           # no half-built node left on the graph
             raise
@@ -128,6 +155,10 @@ class SimNode(Node):
         self.node_counts = {'missing_motor': 0, 'missing_field': 0, 'while_paused': 0,
                             'malformed': 0, 'too_large': 0, 'superseded': 0}
         self._lockstep = v['lockstep']
+        # with a law inside, the loop pauses at end_time [ns] of sim time (0: never)
+        self._end_ns = round(v['end_time'] * NS_PER_S) if self.law_loop is not None else 0
+        self._end_answered = None               # sim time [ns] of the answered end state
+        self._ended = False                     # ... and that answer is published
         self._paused = False
         self._rtf = v['realtime_factor']
         self._publish_clock = v['publish_clock'] or self._lockstep or self._rtf != 1.0
@@ -157,9 +188,15 @@ class SimNode(Node):
         self._js_pub, self._wrench_pub, self._clock_pub, self._diag_pub, self._marker_pub = (
             pubs[topic] for topic in ('joint_states', 'beam_root_wrench', 'clock',
                                       'diagnostics', 'beam_marker'))
+        if self.law_loop is not None:
+            # the law's commands, for recorders and plots: what its controller node publishes
+            self._cmd_pub = self.create_publisher(JointState, 'joint_command', state_qos)
+            self._cmd_writers = (CommandWriter(config.command_mode),   # loop thread
+                                 CommandWriter(config.command_mode))   # callbacks
+            self.publish_counts['joint_command'] = 0
         # raw: the commands arrive as CDR bytes, read by shaftbeam_ros.ros.cdr (3 us, not the
         # ~30 us of rclpy's message conversion); anything it cannot read goes to rclpy
-        cmd_subs = tuple(
+        cmd_subs = () if self.law_loop is not None else tuple(
             (self.create_subscription(_TYPES[interface.SUBSCRIBED[topic]], topic, handler,
                                       cmd_qos, raw=True), handler)
             for topic, handler in (('joint_command', self._on_joint_command),
@@ -185,7 +222,7 @@ class SimNode(Node):
                 self.create_timer(1.0 / rate, callback, clock=steady)
             else:
                 self._loop_timers.append([round(NS_PER_S / rate), callback, None])
-        if self._lockstep:
+        if self._lockstep and self.law_loop is None:
             self.create_timer(0.02, self._lockstep_kick, clock=steady)
         self.add_on_set_parameters_callback(
             node_params.make_on_set_callback(lambda: self.values, self._apply_parameters))
@@ -208,6 +245,11 @@ class SimNode(Node):
             for level, text in realtime_loop.nice_receive_threads(
                     v['receive_thread_niceness']):
                 getattr(self.get_logger(), level)(text)
+            self._thread = threading.Thread(target=self._run_loop, name='sim_loop',
+                                            daemon=True)
+            self._thread.start()
+        elif self.law_loop is not None:
+            # lockstep with a law inside: nothing to wait for, periods back to back
             self._thread = threading.Thread(target=self._run_loop, name='sim_loop',
                                             daemon=True)
             self._thread.start()
@@ -318,6 +360,10 @@ class SimNode(Node):
         self._drain_commands()            # commands sent before the reset act before it
         with self.lock:
             self.sim.reset()
+            if self.law_loop is not None:
+                self.law_loop.reset()
+                self._end_answered = None
+                self._ended = False
             self._latest = None
             self.schedule.resync()
             self._kick_armed = True
@@ -345,11 +391,19 @@ class SimNode(Node):
             response.message = 'not paused: call ~/pause with data: true first'
             return response
         self._drain_commands()
-        with self.lock:
-            if self._latest is not None:
-                self.sim.hold(self._latest)
-                self._latest = None
-        t = self._advance_and_publish()
+        if self.law_loop is not None:
+            with self.lock:
+                t_cmd, u, vals, t = self._law_period()
+            if not self._publish_law_period(t_cmd, u, vals, t):
+                response.success = False
+                response.message = f'at end_time (sim time {_fmt_ns(t_cmd)}): reset first'
+                return response
+        else:
+            with self.lock:
+                if self._latest is not None:
+                    self.sim.hold(self._latest)
+                    self._latest = None
+            t = self._advance_and_publish()
         response.success = True
         response.message = f'stepped to sim time {_fmt_ns(t)}'
         return response
@@ -409,10 +463,13 @@ class SimNode(Node):
 
     def _loop(self):
         """Real-time loop: absolute deadlines, bounded catch-up, overrun re-sync."""
+        if self._lockstep:
+            return self._law_lockstep_loop()
         for level, text in realtime_loop.prepare_thread(self.values['rt_priority'], self._rtf):
             getattr(self.get_logger(), level)(text)
         mono = time.monotonic_ns
         schedule = self.schedule
+        law = self.law_loop
         while not self._stop.is_set():
             if self._paused:
                 self._drain_commands()
@@ -434,15 +491,80 @@ class SimNode(Node):
                     # the newest command, received since the last sample, is held over the
                     # period computed now (the one that ends at this deadline): a controller
                     # answering sample j acts on (j, j + 1], as in lockstep
-                    if self._latest is not None:
-                        self.sim.hold(self._latest)
-                        self._latest = None
-                    vals = self.sim.advance_period().tolist()
-                    stamp = self.sim.sim_time_ns
-                self._publish_state(vals, stamp)
+                    if law is not None:
+                        t_cmd, u, vals, stamp = self._law_period()
+                    else:
+                        if self._latest is not None:
+                            self.sim.hold(self._latest)
+                            self._latest = None
+                        vals = self.sim.advance_period().tolist()
+                        stamp = self.sim.sim_time_ns
+                if law is None:
+                    self._publish_state(vals, stamp)
+                elif not self._publish_law_period(t_cmd, u, vals, stamp):
+                    break                    # end_time: paused
             self._run_loop_timers(mono())
             if schedule.realtime_factor == 0.0:
                 time.sleep(0)
+
+    def _law_period(self):
+        """
+        Run one period with the law inside (the caller holds :attr:`lock`).
+
+        The law answers the state just published (stamp t_k); its command is held over
+        the period computed now, as an external controller's would be.  Returns (t_k [ns],
+        the law's value (NaN: refused or none), the new outputs, their stamp [ns]); at
+        ``end_time`` the law answers that last state once and nothing advances (outputs
+        None): the node pauses there.
+        """
+        sim = self.sim
+        t_cmd = sim.sim_time_ns
+        if self._end_ns and t_cmd >= self._end_ns:
+            u = NAN
+            if self._end_answered != t_cmd:
+                self._end_answered = t_cmd
+                u = self.law_loop.hold_next(sim)
+            self._paused = True
+            return t_cmd, u, None, None
+        u = self.law_loop.hold_next(sim)
+        vals = sim.advance_period().tolist()
+        return t_cmd, u, vals, sim.sim_time_ns
+
+    def _publish_law_period(self, t_cmd, u, vals, stamp):
+        """Publish what :meth:`_law_period` gave; return False at end_time (nothing ran)."""
+        if u == u:
+            self._publish_command(t_cmd, u)
+        if vals is None:
+            self._ended = True
+            return False
+        self._publish_state(vals, stamp)
+        return True
+
+    @property
+    def ended(self):
+        """Return True once the in-loop law's answer to the state at ``end_time`` is out."""
+        return self._ended
+
+    def _publish_command(self, stamp_ns, value):
+        """Publish the in-loop law's command on joint_command, as its controller node would."""
+        sec, nsec = divmod(stamp_ns, NS_PER_S)
+        w = self._cmd_writers[threading.current_thread() is not self._thread]
+        self._cmd_pub.publish(w.pack(sec, nsec, value))
+        self.publish_counts['joint_command'] += 1
+
+    def _law_lockstep_loop(self):
+        """Lockstep with a law inside: run periods back to back, no wall clock."""
+        self._publish_current()              # the initial state, as a lockstep kick gives
+        while not self._stop.is_set():
+            with self.lock:
+                run = not self._paused
+                if run:
+                    t_cmd, u, vals, stamp = self._law_period()
+            if not run:
+                self._wake.wait(0.05)
+                self._wake.clear()
+                continue
+            self._publish_law_period(t_cmd, u, vals, stamp)
 
     # -------------------------------------------------------------- diagnostics
     def _publish_diagnostics(self):
@@ -490,7 +612,7 @@ def main(args=None):
     except Exception as exc:      # noqa: B902 - rcl refused the command line (-p rule, ...)
         print(f'sim_node: error: {" ".join(str(exc).split())}', file=sys.stderr)
         return 2
-    node = None
+    node = executor = None
     code = 0
     try:
         node = SimNode()
@@ -510,6 +632,10 @@ def main(args=None):
         pass
     finally:
         if node is not None:
+            if executor is not None:
+                # out of the executor first: an EventsExecutor destroyed at exit with the
+                # node's callbacks still registered aborted the process once (exit -6)
+                executor.remove_node(node)
             node.destroy_node()
         rclpy.try_shutdown()
     return code
