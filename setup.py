@@ -58,6 +58,7 @@ setup(
             'hardware_report = shaftbeam_ros.tools.hardware_report:main',
             'live_view = shaftbeam_ros.ros.live_view:main',
             'sweep = shaftbeam_ros.tools.sweep_cli:main',
+            'batch = shaftbeam_ros.tools.batch:main',
         ],
     },
 )

@@ -27,7 +27,8 @@ import threading
 import time
 
 
-def run_on_cluster(task, jobs, client, on_done=None, stall_timeout=60.0, poll=0.05):
+def run_on_cluster(task, jobs, client, on_done=None, stall_timeout=60.0, poll=0.05,
+                   size=None):
     """
     Run task(job) for every job on a dask.distributed cluster; results in job order.
 
@@ -47,6 +48,9 @@ def run_on_cluster(task, jobs, client, on_done=None, stall_timeout=60.0, poll=0.
         Fail when the cluster has had no worker for this long [s].
     poll : float
         How often finished tasks are collected [s].
+    size : callable, optional
+        ``size(job)``: the units of work of a job passed to ``on_done`` (default
+        ``job[0].shape[0]``, the cases of a sweep job).
 
     Returns
     -------
@@ -82,7 +86,7 @@ def run_on_cluster(task, jobs, client, on_done=None, stall_timeout=60.0, poll=0.
                 parts[i] = fut.result()
                 left -= 1
                 if on_done is not None:
-                    on_done(jobs[i][0].shape[0])
+                    on_done(jobs[i][0].shape[0] if size is None else size(jobs[i]))
             if batch:
                 no_worker_since = None
                 continue
