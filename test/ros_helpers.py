@@ -334,6 +334,7 @@ class RosClient:
         self.node = rclpy.create_node(name, namespace=namespace, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        self._closing = False
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 
@@ -343,6 +344,9 @@ class RosClient:
             self.executor.spin()
         except ExternalShutdownException:
             pass
+        except Exception:             # noqa: B902 - rclpy's shutdown races its own spin
+            if not self._closing:     # (InvalidHandle from a destroyed guard condition)
+                raise
 
     # ----------------------------------------------------------------- entities
     @staticmethod
@@ -475,6 +479,7 @@ class RosClient:
     # ------------------------------------------------------------------ cleanup
     def close(self):
         """Stop the executor thread and shut the context down."""
+        self._closing = True
         self.executor.shutdown(timeout_sec=2.0)
         # the spin thread first: a node destroyed under a running wait set made it raise
         # AttributeError ('NoneType' object has no attribute 'handle') in full-suite runs

@@ -111,6 +111,15 @@ class FoxgloveClient:
             except TimeoutError:
                 pass
 
+    def pump_for(self, seconds):
+        """Handle every frame arriving within the next ``seconds``."""
+        end = time.monotonic() + seconds
+        while (left := end - time.monotonic()) > 0:
+            try:
+                self._handle(self.ws.recv(timeout=left))
+            except TimeoutError:
+                break
+
     def subscribe(self, topics):
         subs = []
         for i, topic in enumerate(topics, start=len(self.by_sub) + 1):
@@ -207,13 +216,15 @@ def test_a_foxglove_client_sees_what_the_rig_published(ros_domain):
             fg.pump(lambda: fg.server_info and len(fg.channels) >= 8, 20)
             d0 = diags.wait_for(len(diags) + 1, timeout=10)[-1]
             fg.subscribe(sorted(fg.channels))
-            # until 200 states and signals came (2,000 are published in 2 s; under load a
-            # best-effort viewer gets fewer, by design: how many per second is for a
-            # benchmark, not for this test, which failed on 195 in 2 s once)
+            # 2 s, then on until every topic checked below came, 200 states and signals
+            # among them (2,000 are published in 2 s; under load a best-effort viewer gets
+            # fewer, by design: how many per second is for a benchmark, not for this test,
+            # which failed on 195 in 2 s once)
+            fg.pump_for(2.0)
             fg.pump(lambda: min(len(fg.data.get(t, [])) for t in (
-                '/joint_states', '/live_view/signals')) >= 200, 30)
+                '/joint_states', '/live_view/signals')) >= 200 and all(
+                fg.data.get(t) for t in ('/joint_command', '/live_view/beam_scene')), 30)
             n_js = len(fg.data.get('/joint_states', []))
-            fg.pump(lambda: fg.data.get('/live_view/beam_scene'), 10)
             n_diag = len(diags)
             d1 = diags.wait_for(n_diag + 1, timeout=10)[-1]   # made after the window
         finally:
@@ -310,7 +321,7 @@ def test_a_foxglove_client_sees_what_the_rig_published(ros_domain):
     k0, k1 = diag_values(d0), diag_values(d1)
     lost = int(k1['lost_steps']) - int(k0['lost_steps'])
     assert int(k1['steps']) > int(k0['steps'])
-    print(f'live_view: {n_js} joint_states in 2 s to the client, {pairs} scenes paired; sim '
+    print(f'live_view: {n_js} joint_states to the client, {pairs} scenes paired; sim '
           f"steps {k0['steps']} -> {k1['steps']}, lost {lost}, loop p99 "
           f"{k1['loop_period_p99_us']} us")
     assert lost == 0, (k0, k1)
