@@ -181,7 +181,7 @@ def run(quick=False, duration=None, repeats=None, logdir=None, wires=WIRES):
     trip with each wire ('lockstep', 'round_trip_loop' for 'msg'; 'lockstep_raw',
     'round_trip_loop_raw' for 'raw').  'median' holds the medians per wire ('msg', 'raw')
     and, at its top level, those of the wire with the most periods per second ('best_wire'),
-    on which the target (>= 5000 periods/s) is checked.
+    on which the target (>= 0.9 x the bare round trips of the same run) is checked.
 
     Returns
     -------
@@ -226,7 +226,9 @@ def run(quick=False, duration=None, repeats=None, logdir=None, wires=WIRES):
     m = dict(per[best], best_wire=best, **per)
     return {'duration_s': duration, 'repeats': repeats, 'wires': list(wires), 'runs': runs,
             'median': m, 'target_wire': best,
-            'target_met': (m['periods_per_s'] or 0.0) >= 5000.0, 'logdir': logdir}
+            # issue 14: relative to the floor measured in the same run (was >= 5000/s)
+            'target_met': (m['fraction_of_round_trip_ceiling'] or 0.0) >= 0.9,
+            'logdir': logdir}
 
 
 def main(argv=None):

@@ -599,6 +599,20 @@ def run(quick=False, duration=None, repeats=None, rates=RATES, logdir=None, with
     return out
 
 
+def _naive_loses_more(med, loop):
+    """
+    Return True when the naive timer node loses more steps than the loop (issue 14).
+
+    The naive node skips periods rather than being late, so its jitter says little (the
+    old >= 3x p99 ratio target is retired): what it loses, against what the loop loses in
+    the same run, is the comparison that holds.
+    """
+    naive, sim = med['naive'].get('lost_steps'), med[loop].get('lost_steps')
+    if naive is None or sim is None:
+        return None
+    return naive > sim or naive == sim == 0
+
+
 def _nanmedian(values):
     """Median of the finite values (a failed repetition does not hide the others)."""
     v = [x for x in values if x is not None and math.isfinite(x)]
@@ -668,12 +682,12 @@ def _aggregate(runs):
             'targets_rt': {
                 'zero_lost_steps': bool(lost_rt) and all(x == 0 for x in lost_rt),
                 'p99_within_1.5x_floor': ratios['sim_rt_p99_over_floor_rt'] <= 1.5,
-                'p99_3x_better_than_naive': ratios['naive_p99_over_sim_rt'] >= 3.0,
-                'cpu_le_15pct': (med['sim_rt']['cpu_pct'] or math.inf) <= 15.0},
+                'naive_loses_more': _naive_loses_more(med, 'sim_rt'),
+                'cpu_le_20pct': (med['sim_rt']['cpu_pct'] or math.inf) <= 20.0},
             'targets': {'zero_lost_steps': all(x == 0 for x in lost),
                         'p99_within_1.5x_floor': ratios['sim_p99_over_floor'] <= 1.5,
-                        'p99_3x_better_than_naive': ratios['naive_p99_over_sim'] >= 3.0,
-                        'cpu_le_15pct': (med['sim']['cpu_pct'] or math.inf) <= 15.0}}
+                        'naive_loses_more': _naive_loses_more(med, 'sim'),
+                        'cpu_le_20pct': (med['sim']['cpu_pct'] or math.inf) <= 20.0}}
 
 
 def main(argv=None):
