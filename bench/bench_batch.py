@@ -64,8 +64,11 @@ def _one(batch_file, way, mode, tmp):
     t0 = time.perf_counter()
     code = batch.main(args)
     wall = time.perf_counter() - t0
-    if code != 0:
-        raise RuntimeError(f'batch {way} {mode} exited with {code}')
+    if code != 0:                 # say which run failed and why, and go on
+        with open(os.path.join(out, 'results.json')) as f:
+            rows = json.load(f)['rows']
+        return wall, {'exit_code': code, 'errors': [
+            (r['index'], r['exit_code'], r['error']) for r in rows if r['exit_code'] != 0]}
     return wall, _table(out)
 
 
@@ -103,15 +106,20 @@ def run(quick=False, repeat=None):
                 ref = None
                 for mode in modes:
                     wall, table = _one(path, way, mode, tmp)
-                    ref = table if ref is None else ref
-                    res['runs'].append({'run': r, 'way': way, 'mode': mode, 'wall_s': wall,
-                                        'identical_to_serial': table == ref})
+                    row = {'run': r, 'way': way, 'mode': mode, 'wall_s': wall}
+                    if isinstance(table, dict):
+                        row.update(identical_to_serial=None, failed=table)
+                    else:
+                        ref = table if ref is None else ref
+                        row['identical_to_serial'] = table == ref
+                    res['runs'].append(row)
                     print(f'run {r} {way} {mode}: {wall:.2f} s', file=sys.stderr, flush=True)
         res['median_wall_s'] = {
             f'{w} {m}': float(np.median([x['wall_s'] for x in res['runs']
                                          if x['way'] == w and x['mode'] == m]))
             for w in ('offline', 'sim') for m in ('serial', '1', '2')}
         res['all_identical'] = all(x['identical_to_serial'] for x in res['runs'])
+        res['failed_runs'] = [x for x in res['runs'] if x.get('failed')]
         res['machine_after'] = machine_info()
         return res
     finally:
@@ -121,8 +129,9 @@ def run(quick=False, repeat=None):
 def markdown(res):
     """Render the results."""
     m = res['machine_before']
-    rows = [[x['run'], x['way'], x['mode'], x['wall_s'], x['identical_to_serial']]
-            for x in res['runs']]
+    rows = [[x['run'], x['way'], x['mode'], x['wall_s'],
+             x['identical_to_serial'] if not x.get('failed') else
+             f"FAILED: {x['failed']['errors']}"] for x in res['runs']]
     med = res['median_wall_s']
     return ('# batch on 1 and 2 dask workers (bench/bench_batch.py)\n\n'
             f"{time.strftime('%Y-%m-%d %H:%M:%S %z')}, git {m.get('git_commit')}, "

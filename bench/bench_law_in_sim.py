@@ -53,9 +53,11 @@ def offline(periods, path):
     from shaftbeam_ros.parameters import scenario
     cfg = scenario.load('shear_feedback_on').config
     law = catalog.build('shear_feedback_controller', SHEAR)
-    c0, t0 = self_cpu_seconds(), time.perf_counter()
-    r = closed_loop.run(cfg, law, periods, path=path)
-    wall, cpu = time.perf_counter() - t0, self_cpu_seconds() - c0
+    from shaftbeam_ros.sim.jobs import single_threaded_blas
+    with single_threaded_blas():              # as bench_offline: no idle BLAS threads
+        c0, t0 = self_cpu_seconds(), time.perf_counter()
+        r = closed_loop.run(cfg, law, periods, path=path)
+        wall, cpu = time.perf_counter() - t0, self_cpu_seconds() - c0
     assert r.path == ('lti' if path == 'auto' else 'simulator'), r.path
     return periods / wall, periods / cpu
 
