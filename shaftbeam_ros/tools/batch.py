@@ -56,7 +56,6 @@ import itertools
 import json
 import math
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -64,7 +63,8 @@ import time
 import numpy as np
 import yaml
 
-from .sweep_cli import _executor, _Parser, _shielded, _Terminated, InputError, write_result
+from .sweep_cli import (_executor, _Parser, _shielded, EXIT_FAILED, EXIT_INPUT, EXIT_OK,
+                        guarded, InputError, write_result)
 from ..progress import Progress
 
 FORMAT = 'shaftbeam_ros.batch/1'
@@ -73,7 +73,6 @@ _KEYS = {'scenario', 'duration', 'controller_in', 'grid', 'seeds', 'window', 'st
 JOINTS = ('motor', 'disk', 'shaft_twist', 'beam_tip')
 MAX_VARIANTS = 100_000
 RUN_TIMEOUT = 3600.0           # [s] of wall time per ROS variant before it is killed
-EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_INT, EXIT_TERM = 0, 1, 2, 130, 143
 
 
 # ------------------------------------------------------------------- the batch file
@@ -431,10 +430,6 @@ def build_parser():
     return p
 
 
-def _on_term(signum, frame):
-    raise _Terminated()
-
-
 def main(argv=None):
     """
     Run the batch command line; return the exit code.
@@ -460,14 +455,12 @@ def main(argv=None):
         print('batch: error: --workers must be >= 1', file=sys.stderr)
         return EXIT_INPUT
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    old_term = signal.signal(signal.SIGTERM, _on_term)
-    code = EXIT_OK
-    try:
+
+    def body():
         result = run(a)
         write_result(result, os.path.join(a.out, 'results.json'))
         with _shielded():
             write_csv(result, os.path.join(a.out, 'results.csv'))
-        code = EXIT_FAILED if result['failed'] else EXIT_OK
         if not a.quiet:
             info, t = result['scheduler'], result['timing']
             where = 'in this process' if info['mode'] == 'serial' else (
@@ -479,22 +472,8 @@ def main(argv=None):
                 if r['exit_code'] != 0:
                     print(f"batch: run {r['index']} failed (exit {r['exit_code']}): "
                           f"{r['error']}", file=sys.stderr)
-    except InputError as e:
-        print(f'batch: error: {e}', file=sys.stderr)
-        code = EXIT_INPUT
-    except KeyboardInterrupt:
-        print('batch: interrupted; cluster closed, no results written', file=sys.stderr)
-        code = EXIT_INT
-    except _Terminated:
-        print('batch: terminated; cluster closed, no results written', file=sys.stderr)
-        code = EXIT_TERM
-    except Exception as e:  # noqa: BLE001 - a runtime failure is one message, not a traceback
-        msg = ' '.join(str(e).split()) or type(e).__name__
-        print(f'batch: error: {type(e).__name__}: {msg}', file=sys.stderr)
-        code = EXIT_FAILED
-    finally:
-        signal.signal(signal.SIGTERM, old_term)
-    return code
+        return EXIT_FAILED if result['failed'] else EXIT_OK
+    return guarded('batch', body)
 
 
 if __name__ == '__main__':

@@ -586,9 +586,8 @@ def main(argv=None):
         a = parser.parse_args(argv)
     except SystemExit as e:
         return e.code if isinstance(e.code, int) else EXIT_INPUT
-    old_term = signal.signal(signal.SIGTERM, _on_term)
-    code = EXIT_OK
-    try:
+
+    def body():
         _check_args(a)
         result = run(a)
         write_result(result, a.out)
@@ -600,22 +599,45 @@ def main(argv=None):
             print(f"sweep: {result['count']:,} cases in {t['wall_s']:.2f} s{rate}, {where}, "
                   f"{info['tasks']} tasks of <= {info['chunk']}; "
                   f"{result['skipped_invalid']} skipped -> {a.out}", file=sys.stderr)
+        return EXIT_OK
+    return guarded('sweep', body)
+
+
+def guarded(prog, body):
+    """
+    Run a command's body with the exit codes and one-line errors of sweep and batch.
+
+    Parameters
+    ----------
+    prog : str
+        The command's name (it starts every message).
+    body : callable
+        ``body() -> exit code``; SIGTERM raises inside it.
+
+    Returns
+    -------
+    int
+        body's code; 2 for InputError, 130 Ctrl-C, 143 SIGTERM, 1 any other exception.
+
+    """
+    old_term = signal.signal(signal.SIGTERM, _on_term)
+    try:
+        return body()
     except InputError as e:
-        print(f'sweep: error: {e}', file=sys.stderr)
-        code = EXIT_INPUT
+        print(f'{prog}: error: {e}', file=sys.stderr)
+        return EXIT_INPUT
     except KeyboardInterrupt:
-        print('sweep: interrupted; cluster closed, no results written', file=sys.stderr)
-        code = EXIT_INT
+        print(f'{prog}: interrupted; cluster closed, no results written', file=sys.stderr)
+        return EXIT_INT
     except _Terminated:
-        print('sweep: terminated; cluster closed, no results written', file=sys.stderr)
-        code = EXIT_TERM
+        print(f'{prog}: terminated; cluster closed, no results written', file=sys.stderr)
+        return EXIT_TERM
     except Exception as e:  # noqa: BLE001 - a runtime failure is one message, not a traceback
         msg = ' '.join(str(e).split()) or type(e).__name__
-        print(f'sweep: error: {type(e).__name__}: {msg}', file=sys.stderr)
-        code = EXIT_FAILED
+        print(f'{prog}: error: {type(e).__name__}: {msg}', file=sys.stderr)
+        return EXIT_FAILED
     finally:
         signal.signal(signal.SIGTERM, old_term)
-    return code
 
 
 if __name__ == '__main__':
