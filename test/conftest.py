@@ -22,6 +22,7 @@ child processes started by the test inherit it.
 """
 
 import itertools
+import logging
 import os
 import signal
 
@@ -65,3 +66,16 @@ def pytest_configure(config):
     """Register the markers the ament linter tests use."""
     for mark in ('linter', 'flake8', 'pep257', 'copyright', 'ros', 'slow'):
         config.addinivalue_line('markers', f'{mark}: {mark} tests')
+
+
+@pytest.fixture(scope='module')
+def cluster():
+    """Start a scheduler and two worker processes (1 thread each), all on 127.0.0.1."""
+    from distributed import LocalCluster
+    c = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host='127.0.0.1',
+                     dashboard_address='127.0.0.1:0', silence_logs=logging.ERROR)
+    try:
+        assert c.scheduler_address.startswith('tcp://127.0.0.1:')
+        yield c
+    finally:
+        c.close()

@@ -24,7 +24,6 @@ the serial run for the cluster run (identical tables apart from ``timing`` and
 
 import csv
 import json
-import logging
 import os
 
 import numpy as np
@@ -80,19 +79,6 @@ def _reference(k_f, mu_b, window):
     keep = (r.t >= window[0] - 1e-12) & (r.t <= window[1] + 1e-12)
     tip = r.series('tip')[keep]
     return float(np.sqrt(np.mean(tip * tip))), float(np.max(np.abs(tip)))
-
-
-@pytest.fixture(scope='module')
-def cluster():
-    """Start a scheduler and two worker processes (1 thread each), all on 127.0.0.1."""
-    from distributed import LocalCluster
-    c = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host='127.0.0.1',
-                     dashboard_address='127.0.0.1:0', silence_logs=logging.ERROR)
-    try:
-        assert c.scheduler_address.startswith('tcp://127.0.0.1:')
-        yield c
-    finally:
-        c.close()
 
 
 def test_offline_batch_serial_equals_cluster_and_the_offline_loop(tmp_path, capsys, cluster):

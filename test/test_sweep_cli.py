@@ -47,19 +47,6 @@ SMALL = ['--K', '0.1:10:7:log', '--mu-b', '0.1,0.3', '--mu-s', '0.05:0.3:4',
          '--r-ratio', '0.1,0.2', '--tau-end', '100']
 
 
-@pytest.fixture(scope='module')
-def cluster():
-    """Start a scheduler and two worker processes (1 thread each), all on 127.0.0.1."""
-    from distributed import LocalCluster
-    c = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host='127.0.0.1',
-                     dashboard_address='127.0.0.1:0', silence_logs=logging.ERROR)
-    try:
-        assert c.scheduler_address.startswith('tcp://127.0.0.1:')
-        yield c
-    finally:
-        c.close()
-
-
 def _run(args, capsys):
     code = sweep_cli.main(args)
     out, err = capsys.readouterr()
