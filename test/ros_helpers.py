@@ -167,8 +167,16 @@ class NodeProcess:
         return tuple(texts)
 
     def wait(self, timeout=DEFAULT_TIMEOUT):
-        """Wait for the process to end by itself; return its exit code."""
-        self.returncode = self.proc.wait(timeout=timeout)
+        """
+        Wait for the process to end by itself; return its exit code.
+
+        A process still running after ``timeout`` seconds fails the test with its output
+        (:meth:`describe`), and is left for :meth:`close` to stop.
+        """
+        try:
+            self.returncode = self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            raise AssertionError(f'still running after {timeout} s\n{self.describe()}') from None
         return self.returncode
 
     def stop(self, sig=signal.SIGINT, timeout=10.0):
@@ -522,7 +530,8 @@ def controller_main(argv=None):
 
     It publishes on ``joint_command`` (entry 'motor', ``position`` in position mode,
     ``effort`` with --field effort) or, with --topic motor_command, a Float64.  It waits for
-    the sim's joint_states, answers each new stamp once, stops after --periods
+    the sim's joint_states, answers each new stamp once (and again when the sim publishes the
+    stamp it answered last once more: a lockstep kick, its answer was lost), stops after --periods
     answers (plus the last state), writes JSON to --out and exits 0.
     """
     ap = argparse.ArgumentParser(prog='ros_helpers.py controller')
@@ -547,14 +556,23 @@ def controller_main(argv=None):
     bare = a.topic == 'motor_command'
     pub = node.create_publisher(Float64 if bare else JointState, a.topic, qos)
     rec = {'stamp_ns': [], 'position': [], 'velocity': [], 'effort': [], 'command': [],
-           'name': []}
+           'name': [], 'resent': 0}
     seen = set()
     done = threading.Event()
     cmd = Float64() if bare else JointState(name=['motor'])
 
+    last = {}
+
     def on_state(msg):
         ns = stamp_ns(msg.header.stamp)
-        if ns in seen or done.is_set():
+        if done.is_set():
+            return
+        if ns in seen:
+            # The sim published this instant again: a lockstep kick, so our answer never
+            # reached it (our publisher was not matched yet).  Send the same command again.
+            if ns == last.get('ns'):
+                pub.publish(cmd)
+                rec['resent'] += 1
             return
         seen.add(ns)
         pos, vel = list(msg.position), list(msg.velocity)
@@ -573,6 +591,7 @@ def controller_main(argv=None):
             cmd.data = u
         else:
             setattr(cmd, a.field, [u])
+        last['ns'] = ns
         pub.publish(cmd)
 
     node.create_subscription(JointState, 'joint_states', on_state, qos)
