@@ -191,3 +191,11 @@ def test_scanner_flags_planted_bad_modules(tmp_path):
     for e in expected:
         assert any(f.startswith(e) for f in found), f'not flagged: {e}'
     assert len(found) == len(expected), text
+
+
+def test_the_package_holds_python_modules_only():
+    # a patch backup (simulator.py.orig) was committed once and installed with the package;
+    # data lives in config/ and share/, never beside the modules
+    stray = [str(p.relative_to(ROOT)) for p in ROOT.rglob('*')
+             if p.is_file() and '__pycache__' not in p.parts and p.suffix != '.py']
+    assert stray == [], stray
