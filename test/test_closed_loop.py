@@ -23,8 +23,9 @@ One law, three places: the offline closed loop against lockstep over DDS and sol
   largest value; 7e-15 measured);
 - the lean loop == the Simulator loop bit for bit (clamp, reject, watchdog, torque mode,
   several physics steps per period, a fault that sends it to the Simulator);
-- ``control.law.ShearLaw`` / ``PdLaw`` == ``control.laws.ShearFeedbackLaw`` bit for bit on
-  random samples (bad ones included), a fresh pair of laws per example.
+- ``control.law.ShearLaw`` / ``PdLaw`` (which step a ``ShearFeedbackLaw``: one arithmetic)
+  take and refuse their inputs as ``control.laws.ShearFeedbackLaw.update`` does: the same
+  commands bit for bit on random samples (bad ones included), a fresh pair per example.
 """
 
 import json

@@ -45,7 +45,7 @@ the first sample that got a command (``sequence_start``).
 import math
 from typing import Protocol, runtime_checkable
 
-from .laws import MAX_INPUT, ShearFeedbackLaw, ShearGains
+from .laws import ShearFeedbackLaw, ShearGains, usable_input
 from .trajectory import Trajectory
 
 NAN = math.nan
@@ -259,16 +259,6 @@ class StepLaw(_Sequenced):
         return got[1]
 
 
-def _usable(v):
-    """Return v as a float if it is a law input (finite, |v| <= MAX_INPUT), else None."""
-    if type(v) is not float:
-        try:
-            v = float(v)
-        except (TypeError, ValueError, OverflowError):
-            return None
-    return v if -MAX_INPUT <= v <= MAX_INPUT else None
-
-
 class ShearLaw(_Sequenced):
     """
     Root-shear feedback on top of the target (position mode) or of a PD (torque mode).
@@ -279,9 +269,10 @@ class ShearLaw(_Sequenced):
 
     dF_y/dt is the dirty derivative s / (T_f s + 1), stepped exactly between accepted
     samples with the last F held (z <- e z + (1 - e) F_prev, e = exp(-dt / T_f), dt < 0
-    counted as 0; z starts at the first accepted F): the arithmetic, bounds and refusals of
-    :class:`shaftbeam_ros.control.laws.ShearFeedbackLaw`, bit for bit
-    (test/test_closed_loop.py), in one call per period.  A sample is refused (NaN, state
+    counted as 0; z starts at the first accepted F).  The arithmetic, bounds and state are
+    those of :class:`shaftbeam_ros.control.laws.ShearFeedbackLaw`, which this law holds and
+    steps (:meth:`~shaftbeam_ros.control.laws.ShearFeedbackLaw.step`): it only reads the
+    inputs from the trajectory and the RigState.  A sample is refused (NaN, state
     unchanged, :attr:`refused` + 1) when t is not finite or an input the mode uses (F_y,
     theta_t; in torque mode also theta_t', theta_m, theta_m_dot) is not a finite number
     within +/-MAX_INPUT.
@@ -314,18 +305,20 @@ class ShearLaw(_Sequenced):
             raise ValueError(f'source must be wrench or joint_states, got {source!r}')
         self.source = source
         self.needs_wrench = source == 'wrench'
-        # the running law's checks of the gains and the limit (raise ValueError)
-        ref = ShearFeedbackLaw(ShearGains() if gains is None else gains, mode, limit)
-        self.gains, self.limit = ref.gains, ref.limit
-        g = self.gains
-        self._k = (g.k_f, g.k_r, g.rate_filter, g.k_p, g.k_d)
+        # the running law: its checks of the gains and the limit raise ValueError
+        self._core = ShearFeedbackLaw(ShearGains() if gains is None else gains, mode, limit)
+        self.gains, self.limit = self._core.gains, self._core.limit
         self.reset()
+
+    @property
+    def shear_rate(self):
+        """dF_y/dt of the last accepted sample [N/s]."""
+        return self._core.shear_rate
 
     def reset(self):
         """Forget the sequence start and the rate filter."""
         super().reset()
-        self._filt = self._filt_in = self._t = None
-        self.shear_rate = 0.0
+        self._core.reset()
 
     def _shear(self, state):
         return state.wrench_shear if self.needs_wrench else state.root_shear
@@ -349,43 +342,29 @@ class ShearLaw(_Sequenced):
 
         """
         got = self._target(t)
-        shear = _usable(self._shear(state))
+        shear = usable_input(self._shear(state))
         if got is None or shear is None:
             self.refused += 1
             return NAN
-        t = float(t)
         t0, target, target_rate = got
-        target = _usable(target)
-        k_f, k_r, tf, k_p, k_d = self._k
+        target = usable_input(target)
         if self.mode == 'torque':
-            target_rate = _usable(target_rate)
-            theta = _usable(state.theta_m)
-            theta_dot = _usable(state.theta_m_dot)
+            target_rate = usable_input(target_rate)
+            theta = usable_input(state.theta_m)
+            theta_dot = usable_input(state.theta_m_dot)
             if target is None or target_rate is None or theta is None or theta_dot is None:
                 self.refused += 1
                 return NAN
+            u = self._core.step(float(t), shear, target, target_rate, theta, theta_dot)
         elif target is None:
             self.refused += 1
             return NAN
-        if self._filt is None:
-            filt = shear
         else:
-            x = -max(t - self._t, 0.0) / tf        # -inf when dt overflows: e = 0
-            filt = math.exp(x) * self._filt - math.expm1(x) * self._filt_in
-        rate = (shear - filt) / tf
-        fb = k_f * shear + k_r * rate
-        if self.mode == 'position':
-            u = target + fb
-        else:
-            u = k_p * (target - theta) + k_d * (target_rate - theta_dot) + fb
-        if not math.isfinite(u):               # unreachable within the bounds
+            u = self._core.step(float(t), shear, target)
+        if u != u:                             # unreachable within the bounds
             self.refused += 1
             return NAN
-        self._filt, self._filt_in, self._t, self.shear_rate = filt, shear, t, rate
         self.sequence_start = t0
-        lim = self.limit
-        if lim is not None:
-            u = min(max(u, -lim), lim)
         return u
 
 

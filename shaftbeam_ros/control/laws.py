@@ -98,13 +98,52 @@ MAX_GAIN = 1.0e9
 MIN_RATE_FILTER = 1.0e-9
 
 
-def _sample(v):
-    """Return v as a float if it is a usable law input (finite, |v| <= MAX_INPUT), else None."""
+def usable_input(v):
+    """
+    Return v as a float if it is a usable law input, else None.
+
+    Usable: a number (or anything ``float()`` takes) that is finite and within +/-MAX_INPUT
+    (NaN fails both comparisons, +/-inf the bound).
+
+    Parameters
+    ----------
+    v : object
+        The input (shear [N], angle [rad], rate [rad/s]).
+
+    Returns
+    -------
+    float or None
+        The value, or None when it is not usable.
+
+    """
+    if type(v) is not float:
+        try:
+            v = float(v)
+        except (TypeError, ValueError, OverflowError):
+            return None
+    return v if -MAX_INPUT <= v <= MAX_INPUT else None
+
+
+def usable_time(t):
+    """
+    Return t as a float if it is a finite time, else None.
+
+    Parameters
+    ----------
+    t : object
+        Time of a measurement [s].
+
+    Returns
+    -------
+    float or None
+        t [s], or None when it is not a finite number.
+
+    """
     try:
-        v = float(v)
+        t = float(t)
     except (TypeError, ValueError, OverflowError):
         return None
-    return v if math.isfinite(v) and abs(v) <= MAX_INPUT else None
+    return t if math.isfinite(t) else None
 
 
 class ShearFeedbackLaw:
@@ -203,35 +242,60 @@ class ShearFeedbackLaw:
             unchanged).
 
         """
-        g = self.gains
-        try:
-            t = float(t)
-        except (TypeError, ValueError, OverflowError):
-            t = math.nan
+        t = usable_time(t)
         used = (shear, target) if self.mode == 'position' else \
             (shear, target, target_rate, theta_m, theta_m_dot)
-        vals = [_sample(v) for v in used]
-        if not math.isfinite(t) or None in vals:
+        vals = [usable_input(v) for v in used]
+        if t is None or None in vals:
             self.refused += 1
             return math.nan
-        shear, target = vals[0], vals[1]
+        return self.step(t, *vals)
+
+    def step(self, t, shear, target, target_rate=0.0, theta_m=0.0, theta_m_dot=0.0):
+        """
+        Compute the command from inputs already checked: the law's one arithmetic.
+
+        :meth:`update` checks its inputs and calls this; so does
+        :class:`shaftbeam_ros.control.law.ShearLaw`, which reads them from a RigState.
+
+        Parameters
+        ----------
+        t : float
+            Finite time of the measurement [s].
+        shear : float
+            Root shear F_y [N], a float :func:`usable_input` returned (as every input here).
+        target, target_rate : float
+            Motor target angle [rad] and rate [rad/s] (the rate in torque mode only).
+        theta_m, theta_m_dot : float
+            Measured motor angle [rad] and rate [rad/s] (torque mode only).
+
+        Returns
+        -------
+        float
+            The command (rad or N m, saturated), or NaN (the state unchanged, :attr:`refused`
+            + 1) if it is not finite, which the bounds make unreachable.
+
+        """
+        g = self.gains
+        tf = g.rate_filter
         if self._filt is None:
             filt = shear
         else:
-            x = -max(t - self._t, 0.0) / g.rate_filter    # -inf when dt overflows: e = 0
+            x = -max(t - self._t, 0.0) / tf        # -inf when dt overflows: e = 0
             filt = math.exp(x) * self._filt - math.expm1(x) * self._filt_in
-        rate = (shear - filt) / g.rate_filter
+        rate = (shear - filt) / tf
         fb = g.k_f * shear + g.k_r * rate
         if self.mode == 'position':
             u = target + fb
         else:
-            u = g.k_p * (target - vals[3]) + g.k_d * (vals[2] - vals[4]) + fb
+            u = g.k_p * (target - theta_m) + g.k_d * (target_rate - theta_m_dot) + fb
         if not math.isfinite(u):           # unreachable within the bounds; state unchanged
             self.refused += 1
             return math.nan
         self._filt, self._filt_in, self._t, self.shear_rate = filt, shear, t, rate
-        if self.limit is not None:
-            u = min(max(u, -self.limit), self.limit)
+        lim = self.limit
+        if lim is not None:
+            u = min(max(u, -lim), lim)
         return u
 
 
