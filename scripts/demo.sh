@@ -154,6 +154,13 @@ node = rclpy.create_node('demo_monitor')
 got = {'n': 0, 'msg': None, 'first': None}
 
 
+def say(line):
+    # one write for the line and its newline: sim_node, live_view and this process share
+    # the terminal, and two writes (print's text, then its end) can interleave
+    sys.stdout.write(line + '\n')
+    sys.stdout.flush()
+
+
 def on_state(msg):
     got['n'] += 1
     got['msg'] = msg
@@ -166,8 +173,7 @@ start = time.monotonic()
 last_print = 0.0
 why = 'stopped'
 try:
-    print('   sim t [s]  theta_m [rad]  theta_d [rad]  twist [rad]   tip [mm]  shear [N]',
-          flush=True)
+    say('   sim t [s]  theta_m [rad]  theta_d [rad]  twist [rad]   tip [mm]  shear [N]')
     while not stop.is_set() and rclpy.ok():
         rclpy.spin_once(node, timeout_sec=0.1)
         now = time.monotonic()
@@ -184,14 +190,13 @@ try:
             last_print = now
             t = m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
             p, e = m.position, m.effort
-            print(f'{t:12.3f} {p[0]:14.5f} {p[1]:14.5f} {p[2]:12.2e} {1e3 * p[3]:10.4f}'
-                  f' {e[3]:10.4f}', flush=True)
+            say(f'{t:12.3f} {p[0]:14.5f} {p[1]:14.5f} {p[2]:12.2e} {1e3 * p[3]:10.4f}'
+                f' {e[3]:10.4f}')
 except (KeyboardInterrupt, ExternalShutdownException):
     pass
 finally:
     span = 0.0 if got['first'] is None else time.monotonic() - got['first']
-    print(f'demo_monitor: {got["n"]} joint_states received in {span:.1f} s ({why})',
-          flush=True)
+    say(f'demo_monitor: {got["n"]} joint_states received in {span:.1f} s ({why})')
     node.destroy_node()
     rclpy.try_shutdown()
 sys.exit(0 if got['n'] > 0 else 1)

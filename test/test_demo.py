@@ -46,7 +46,7 @@ MARK = 'SHAFTBEAM_DEMO_TEST'
 # a reading: sim t, theta_m, theta_d, twist, tip [mm], shear, all numbers
 READING = re.compile(r'^\s*-?\d+\.\d+(\s+-?\d+\.\d+(e[-+]\d+)?){5}\s*$')
 SUMMARY = re.compile(r'demo_monitor: (\d+) joint_states received')
-SERVING = re.compile(r'^live_view: serving / on ws://127\.0\.0\.1:(\d+) ')
+SERVING = re.compile(r'live_view: serving / on ws://127\.0\.0\.1:(\d+) ')
 BOUND = 240.0        # [s] colcon build + node start + DURATION: a hang detector, not a timing
 
 
@@ -263,7 +263,9 @@ def test_live_view_option_serves_the_rig_and_stops_with_the_demo(ws, ros_domain)
     finally:
         demo.check_nothing_left()
     assert rc == 130, demo.describe()
-    assert any(line.startswith('live_view: forwarded joint_states=') for line in demo.out), \
+    # anywhere in a line: the processes of the demo share its stdout, and a fresh-clone run
+    # once had another process's line, then this one, then that line's newline
+    assert any('live_view: forwarded joint_states=' in line for line in demo.out), \
         demo.describe()
 
 

@@ -416,6 +416,12 @@ def _parser():
     return ap
 
 
+def _say(line):
+    """Print a line in one write: in a script (demo.sh) other processes share stdout."""
+    sys.stdout.write(line + '\n')
+    sys.stdout.flush()
+
+
 def _summary(node):
     fwd = ' '.join(f'{k}={v}' for k, v in node.forwarded.items())
     bad = sum(node.malformed.values())
@@ -464,8 +470,8 @@ def main(args=None):
                                        capabilities=[Capability.Time], context=fg_context)
         node._server = server
         url = f'ws://{ns.host}:{server.port}'
-        print(f'live_view: serving {node.get_namespace()} on {url} (Foxglove: open '
-              f'connection > Foxglove WebSocket > {url}, or {server.app_url()})', flush=True)
+        _say(f'live_view: serving {node.get_namespace()} on {url} (Foxglove: open '
+             f'connection > Foxglove WebSocket > {url}, or {server.app_url()})')
         executor = EventsExecutor()
         executor.add_node(node)
         # spin_once in a loop: the EventsExecutor's spin() does not return on a signal
@@ -480,7 +486,7 @@ def main(args=None):
         if server is not None:
             server.stop()
         if node is not None:
-            print(_summary(node), flush=True)
+            _say(_summary(node))
             node.destroy_node()
         rclpy.try_shutdown()
     return code
