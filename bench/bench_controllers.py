@@ -45,7 +45,7 @@ import time
 
 from common import (BENCH_DIR, Child, dump_json, emit, install_sigint_stop,  # noqa: I100
                     machine_info, md_table, proc_cpu_seconds, read_window, REPO,
-                    write_window)
+                    thread_cpu_pct, thread_cpu_seconds, write_window)
 import numpy as np
 import yaml
 
@@ -209,10 +209,16 @@ def run_case(controller, impl, seconds, domain, folder, old_tree, warmup=2.0):
         if ctrl is not None:
             pids['controller'] = ctrl.pid
         c0 = {k: proc_cpu_seconds(p) for k, p in pids.items()}
+        th0 = {k: thread_cpu_seconds(pids[k]) for k in ('sim', 'controller') if k in pids}
         t0 = time.monotonic_ns()
         time.sleep(seconds)
         c1 = {k: proc_cpu_seconds(p) for k, p in pids.items()}
         t1 = time.monotonic_ns()
+        # where each process's CPU goes: its Python thread(s) against the DDS threads
+        for k, before in th0.items():
+            out[f'{k}_threads_cpu_pct'] = {
+                n: round(v, 1) for n, v in thread_cpu_pct(
+                    before, thread_cpu_seconds(pids[k]), (t1 - t0) / 1e9).items() if v >= 0.5}
         write_window(wfile, t0, t1)
         out['load_1min'] = os.getloadavg()[0]
     finally:
@@ -276,6 +282,14 @@ def run(seconds, domain, old_tree, impls=('new', 'old')):
     return res
 
 
+def _python_share(threads):
+    """Return 'Python / the rest' of a process's thread CPU shares [% of a core]."""
+    if not threads:
+        return None
+    py = threads.get('python', 0.0)
+    return f'{py:.1f} / {sum(threads.values()) - py:.1f}'
+
+
 def markdown(res):
     """Return the results as Markdown tables."""
     rows = []
@@ -283,14 +297,16 @@ def markdown(res):
         c = r.get('counter', {})
         rows.append([r['controller'] or 'sim alone', r['impl'], r.get('sim_cpu_pct'),
                      r.get('controller_cpu_pct'), r.get('sim_plus_controller_cpu_pct'),
+                     _python_share(r.get('controller_threads_cpu_pct')),
                      c.get('states'), c.get('answered_pct'), c.get('in_time_pct'),
                      r.get('probe_cpu_pct'), r.get('load_1min'), r.get('error', '')])
     text = (f"Controllers at {res['rate_hz']} Hz real time, {res['seconds']:g} s windows, "
             f"machine {res['machine']['cpu_model']} ({res['machine']['cpus']} CPUs), "
             f"commit {res['machine']['git_commit']}; old = {res['old_commit']}.\n\n")
     text += md_table(['controller', 'impl', 'sim_node CPU %', 'controller CPU %',
-                      'sum %', 'states', 'answered %', 'in real time %', 'counter CPU %',
-                      'load (1 min)', 'error'], rows)
+                      'sum %', 'controller: Python / other threads %', 'states',
+                      'answered %', 'in real time %', 'counter CPU %', 'load (1 min)',
+                      'error'], rows)
     off = res['offline']
     text += '\nOffline closed loop (shear-feedback law, %d periods):\n\n' % off['periods']
     text += md_table(['path', 'periods/s (wall, median)', 'periods/s (CPU time)',

@@ -18,7 +18,8 @@ The shear-feedback law closing the loop without DDS: inside sim_node and offline
 Side by side, in one process, on the default rig at 1 kHz, the same law
 (``catalog.build('shear_feedback_controller', ...)``) and the same periods:
 
-- ``offline (lti)``: :func:`shaftbeam_ros.control.closed_loop.run` on its lean path;
+- ``offline (lti)``: :func:`shaftbeam_ros.control.closed_loop.run` on its lean path (after
+  an untimed warm-up run of 1,000 periods, as for the next row);
 - ``offline (simulator)``: the same on the Simulator (the loop sim_node runs, minus ROS);
 - ``sim_node lockstep, law inside``: a SimNode with ``lockstep``, ``controller`` and
   ``end_time``, its loop thread running periods back to back and publishing joint_states,
@@ -55,6 +56,7 @@ def offline(periods, path):
     law = catalog.build('shear_feedback_controller', SHEAR)
     from shaftbeam_ros.sim.jobs import single_threaded_blas
     with single_threaded_blas():              # as bench_offline: no idle BLAS threads
+        closed_loop.run(cfg, law, 1000, path=path)     # warm-up (first calls), not timed
         c0, t0 = self_cpu_seconds(), time.perf_counter()
         r = closed_loop.run(cfg, law, periods, path=path)
         wall, cpu = time.perf_counter() - t0, self_cpu_seconds() - c0
