@@ -298,7 +298,16 @@ class _Experiment:
                 def drained():
                     return all(rec.received.get('/' + k, 0) >= n
                                for k, n in self._published().items())
-                _wait(drained, DRAIN_TIMEOUT, stoppable=False)
+                if not _wait(drained, DRAIN_TIMEOUT, stoppable=False):
+                    # what the next look needs: was the recorder still spinning and matched
+                    res['drain'] = {
+                        'timed_out_s': DRAIN_TIMEOUT,
+                        'spin_thread_alive': all(t.is_alive() for t in self.threads),
+                        'matched_publishers': {'/' + k: rec.publishers_of('/' + k)
+                                               for k in self._published()}}
+            if self.errors and 'error' not in res:
+                # the recorder's executor failed after the run loop stopped looking
+                res['error'] = f'recorder / sim executor failed: {self.errors[0]!r}'
             self._mark_interrupted()
             self._compare()
             text = json.dumps(res, sort_keys=True, default=str)
