@@ -42,9 +42,11 @@ The command line is :mod:`shaftbeam_ros.ros.experiment`.
 
 import json
 import shutil
+import sys
 import tempfile
 import threading
 import time
+import traceback
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -303,6 +305,7 @@ class _Experiment:
                     res['drain'] = {
                         'timed_out_s': DRAIN_TIMEOUT,
                         'spin_thread_alive': all(t.is_alive() for t in self.threads),
+                        'spin_thread_where': _where(self.threads),
                         'matched_publishers': {'/' + k: rec.publishers_of('/' + k)
                                                for k in self._published()}}
             if self.errors and 'error' not in res:
@@ -536,6 +539,18 @@ def run_experiment(scn, bag_path, storage=None, log=print, watchdog=DEFAULT_WATC
     exp = _Experiment(scn, writer, watchdog, progress, log_time, controller_in)
     exp.run(log)
     return exp.result
+
+
+def _where(threads, depth=6):
+    """Return the innermost ``depth`` frames of each live thread ('file:line function')."""
+    frames = sys._current_frames()
+    out = []
+    for t in threads:
+        f = frames.get(t.ident)
+        if f is not None:
+            out.append([f'{fs.filename}:{fs.lineno} {fs.name}'
+                        for fs in traceback.extract_stack(f)[-depth:]])
+    return out
 
 
 def _spin(executor, errors):
