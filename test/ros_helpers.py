@@ -610,6 +610,7 @@ def controller_main(argv=None):
                                 if t_first and t_end > t_first else 0.0)
         rec['complete'] = done.is_set()
         Path(a.out).write_text(json.dumps(rec))
+        ex.shutdown()                 # unregister the callbacks before the node goes
         node.destroy_node()
         rclpy.try_shutdown()
     return 0 if done.is_set() else 1

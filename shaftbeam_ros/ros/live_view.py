@@ -459,7 +459,7 @@ def main(args=None):
     except Exception as exc:      # noqa: B902 - rcl refused the command line
         print(f'live_view: error: {" ".join(str(exc).split())}', file=sys.stderr)
         return 2
-    node = server = None
+    node = server = executor = None
     code = 0
     try:
         fg_context = foxglove.Context()
@@ -487,6 +487,8 @@ def main(args=None):
             server.stop()
         if node is not None:
             _say(_summary(node))
+            if executor is not None:
+                executor.shutdown()         # unregisters at once (see sim_node.main)
             node.destroy_node()
         rclpy.try_shutdown()
     return code

@@ -633,9 +633,12 @@ def main(args=None):
     finally:
         if node is not None:
             if executor is not None:
-                # out of the executor first: an EventsExecutor destroyed at exit with the
-                # node's callbacks still registered aborted the process once (exit -6)
-                executor.remove_node(node)
+                # shut the executor down first: its shutdown() unregisters the node's
+                # callbacks at once, while remove_node() only queues that for a next spin
+                # that never comes, and an EventsExecutor destroyed with callbacks still
+                # registered aborts the process ("Destroying callback manager with
+                # callbacks remaining", exit -6, twice in fresh-clone runs)
+                executor.shutdown()
             node.destroy_node()
         rclpy.try_shutdown()
     return code

@@ -420,7 +420,7 @@ def run(node_class, args=None):
             print(json.dumps({'node': node.get_name(), 'published': node.publish_counts,
                               'refused': node.refused}), flush=True)
             if executor is not None:
-                executor.remove_node(node)
+                executor.shutdown()         # unregisters at once (see sim_node.main)
             node.destroy_node()
         rclpy.try_shutdown()
     return code
