@@ -45,7 +45,7 @@ the first sample that got a command (``sequence_start``).
 import math
 from typing import Protocol, runtime_checkable
 
-from .laws import ShearFeedbackLaw, ShearGains, usable_input
+from .laws import ShearFeedbackLaw, ShearGains, usable_input, usable_time
 from .trajectory import Trajectory
 
 NAN = math.nan
@@ -205,16 +205,13 @@ class _Sequenced:
         self.sequence_start = None
 
     def _target(self, t):
-        """Return (t0 candidate, target, target rate) for time t, or None if t is unusable."""
-        try:
-            t = float(t)
-        except (TypeError, ValueError, OverflowError):
-            return None
-        if not math.isfinite(t):
+        """Return (t as a float, t0 candidate, target, target rate), or None if t is unusable."""
+        t = usable_time(t)
+        if t is None:
             return None
         t0 = t if self.sequence_start is None else self.sequence_start
         target, rate = self.trajectory.evaluate(t - t0)
-        return t0, target, rate
+        return t, t0, target, rate
 
 
 class StepLaw(_Sequenced):
@@ -255,8 +252,8 @@ class StepLaw(_Sequenced):
         if got is None:
             self.refused += 1
             return NAN
-        self.sequence_start = got[0]
-        return got[1]
+        self.sequence_start = got[1]
+        return got[2]
 
 
 class ShearLaw(_Sequenced):
@@ -343,25 +340,15 @@ class ShearLaw(_Sequenced):
         """
         got = self._target(t)
         shear = usable_input(self._shear(state))
-        if got is None or shear is None:
-            self.refused += 1
-            return NAN
-        t0, target, target_rate = got
-        target = usable_input(target)
-        if self.mode == 'torque':
-            target_rate = usable_input(target_rate)
-            theta = usable_input(state.theta_m)
-            theta_dot = usable_input(state.theta_m_dot)
-            if target is None or target_rate is None or theta is None or theta_dot is None:
-                self.refused += 1
-                return NAN
-            u = self._core.step(float(t), shear, target, target_rate, theta, theta_dot)
-        elif target is None:
-            self.refused += 1
-            return NAN
-        else:
-            u = self._core.step(float(t), shear, target)
-        if u != u:                             # unreachable within the bounds
+        u = NAN
+        if got is not None and shear is not None:
+            t, t0, target, target_rate = got
+            args = (usable_input(target),) if self.mode == 'position' else (
+                usable_input(target), usable_input(target_rate),
+                usable_input(state.theta_m), usable_input(state.theta_m_dot))
+            if None not in args:
+                u = self._core.step(t, shear, *args)   # NaN only beyond the bounds
+        if u != u:
             self.refused += 1
             return NAN
         self.sequence_start = t0
