@@ -43,8 +43,8 @@ import tempfile
 import threading
 import time
 
-from common import (BENCH_DIR, dump_json, machine_info, md_table,  # noqa: I100
-                    node_module, proc_cpu_seconds, REPO, stop, thread_cpu_pct,
+from common import (BENCH_DIR, domain_ids, dump_json, machine_info,  # noqa: I100
+                    md_table, node_module, proc_cpu_seconds, REPO, stop, thread_cpu_pct,
                     thread_cpu_seconds)
 
 NAMES = 4096
@@ -332,8 +332,7 @@ def write_md(res, path):
 
 def bench_main(a):
     """Run the scenarios --runs times; write the JSON and Markdown results."""
-    lo, hi = (int(v) for v in a.domains.split('-'))
-    domains = iter(range(lo, hi + 1))
+    domains = iter(a.domain_ids)
     log_dir = os.path.join(RESULTS, 'logs')
     os.makedirs(log_dir, exist_ok=True)
     old_dir = None
@@ -385,9 +384,7 @@ def main(argv=None):
         return send_main(a)
     if a.role == 'probe':
         return probe_main(a)
-    lo, hi = (int(v) for v in a.domains.split('-'))
-    if not (1 <= lo <= hi <= 232 and hi - lo + 1 >= a.runs * 4):
-        ap.error(f'--domains {a.domains}: need {a.runs * 4} ids within 1-232')
+    a.domain_ids = domain_ids(ap, a.domains, a.runs * 4)
     return bench_main(a)
 
 

@@ -41,8 +41,8 @@ import sys
 import time
 
 from bench_flood import _delta, _env, _probe_result, _start_probe, Watch  # noqa: I100
-from common import (BENCH_DIR, dump_json, machine_info, md_table, node_module,
-                    proc_cpu_seconds, REPO, stop)
+from common import (BENCH_DIR, domain_ids, dump_json, machine_info, md_table,
+                    node_module, proc_cpu_seconds, REPO, stop)
 
 RESULTS = os.path.join(BENCH_DIR, 'results')
 SERVING = re.compile(r'live_view: serving (\S+) on ws://127\.0\.0\.1:(\d+) ')
@@ -205,8 +205,7 @@ def write_md(res, path):
 
 def bench_main(a):
     """Run the scenarios --runs times; write the JSON and Markdown results."""
-    lo, _ = (int(v) for v in a.domains.split('-'))
-    domains = iter(range(lo, lo + 2 * a.runs))
+    domains = iter(a.domain_ids)
     log_dir = os.path.join(RESULTS, 'logs')
     os.makedirs(log_dir, exist_ok=True)
     res = {'started': time.strftime('%Y-%m-%d %H:%M:%S %z'), 'machine': machine_info(),
@@ -244,9 +243,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     if a.role == 'client':
         return client_main(a)
-    lo, hi = (int(v) for v in a.domains.split('-'))
-    if not (1 <= lo <= hi <= 232 and hi - lo + 1 >= a.runs * 2):
-        ap.error(f'--domains {a.domains}: need {a.runs * 2} ids within 1-232')
+    a.domain_ids = domain_ids(ap, a.domains, a.runs * 2)
     return bench_main(a)
 
 

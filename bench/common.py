@@ -254,6 +254,34 @@ def ros_env(domain_id, extra=None):
     return env
 
 
+def domain_ids(parser, text, needed):
+    """
+    Return the ROS domain ids of a ``--domains LO-HI`` option (parser.error if unusable).
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The parser that reports a bad value (exit 2).
+    text : str
+        'LO-HI', inclusive, within 1-232.
+    needed : int
+        How many ids the run uses.
+
+    Returns
+    -------
+    list of int
+        LO .. HI.
+
+    """
+    try:
+        lo, hi = (int(v) for v in text.split('-'))
+    except ValueError:
+        lo = hi = 0
+    if not (1 <= lo <= hi <= 232 and hi - lo + 1 >= needed):
+        parser.error(f'--domains {text}: need {needed} ids LO-HI within 1-232')
+    return list(range(lo, hi + 1))
+
+
 def set_ros_env(domain_id):
     """Apply :func:`ros_env` to this process (call before importing rclpy)."""
     os.environ.update(ros_env(domain_id))
