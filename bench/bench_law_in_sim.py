@@ -24,7 +24,11 @@ Side by side, in one process, on the default rig at 1 kHz, the same law
 - ``sim_node lockstep, law inside``: a SimNode with ``lockstep``, ``controller`` and
   ``end_time``, its loop thread running periods back to back and publishing joint_states,
   beam_root_wrench, clock and joint_command each period (no subscriber: the DDS cost of a
-  publish with nobody matched); wall time from the node's start-up to ``ended``;
+  publish with nobody matched); periods counted over a wall-clock window that starts
+  ``SETTLE_S`` after the node's start-up, while this process's main thread sleeps (as
+  sim_node's main thread sleeps in its executor: a main thread polling the node every
+  0.5 ms, as this benchmark did before, takes the GIL from the loop 2,000 times a second and
+  halved the figure on a 2-core VM);
 - ``sim_node lockstep, law inside, 1 subscriber``: the same with a raw joint_states
   subscription in a second process (matched: every publish is delivered).
 
@@ -45,6 +49,7 @@ import numpy as np
 import yaml
 
 DOMAIN = 89
+SETTLE_S = 0.3                   # untimed start of the in-process rows [s]
 SHEAR = {'k_f': -0.0576, 'sequence': {'segments': [{'type': 'step', 'at': 0.02, 'to': 0.3}]}}
 
 
@@ -65,7 +70,13 @@ def offline(periods, path):
 
 
 def in_sim(periods, subscriber):
-    """Return periods/s of sim_node in lockstep with the law inside (wall, CPU)."""
+    """
+    Return periods/s of sim_node in lockstep with the law inside (wall, CPU).
+
+    The node runs its loop thread from its construction; after ``SETTLE_S`` (and the
+    subscriber's match) the periods are counted over a window of ``periods / 20,000`` s
+    (the time the target rate takes for them), with the main thread asleep.
+    """
     import rclpy
     from rclpy.context import Context
     from rclpy.parameter import Parameter
@@ -81,7 +92,8 @@ def in_sim(periods, subscriber):
     rclpy.init(context=ctx, domain_id=DOMAIN)
     node = None
     try:
-        end = periods / 1000.0
+        window = periods / TARGETS['sim_node lockstep, law inside']
+        end = 3600.0                  # never reached in the window
         over = {'lockstep': True, 'controller': 'shear_feedback_controller',
                 'controller_parameters': yaml.safe_dump(SHEAR), 'end_time': end,
                 'omega_ref': 40.0, 'servo_omega_c': 12.0, 'marker_rate_hz': 0.0,
@@ -91,12 +103,13 @@ def in_sim(periods, subscriber):
         if subscriber:                # from the match on (discovery takes a while)
             while node.count_subscribers('joint_states') == 0 and not node.ended:
                 time.sleep(0.001)
-        # from here (the loop thread started in the constructor: not the model's build)
+        time.sleep(SETTLE_S)          # the loop's first periods (first calls) untimed
         c0, t0, s0 = self_cpu_seconds(), time.perf_counter(), node.sim.steps
-        while not node.ended:
-            time.sleep(0.0005)
+        time.sleep(window)            # asleep: the loop thread has the GIL to itself
         wall, cpu = time.perf_counter() - t0, self_cpu_seconds() - c0
         n = node.sim.steps - s0
+        if node.ended or n <= 0:
+            raise RuntimeError(f'the lockstep loop did not run through the window ({n})')
     finally:
         if node is not None:
             node.destroy_node()
