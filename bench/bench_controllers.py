@@ -23,6 +23,13 @@ controller, and an independent counter (``--role probe``) that subscribes to joi
 and joint_command (raw, EventsExecutor) and pairs them by stamp.  Plus sim_node with the
 counter alone (the sim's own cost).
 
+Floor rows, same rig and counter: ``floor (events)``, a bare rclpy process that answers each
+joint_states with fixed joint_command bytes carrying the state's stamp (raw subscription,
+the controllers' QoS, an EventsExecutor spun with ``spin_once`` as the controllers' ``run``:
+take and publish, no reading, no law); ``floor (wait set)``, the same answer from a bare
+rclpy wait set (no executor).  What the floor costs is what any Python controller on rclpy
+and Fast DDS pays per state on this machine.
+
 Measured over a window after a warm-up: CPU of sim_node and of the controller (utime +
 stime from /proc/<pid>/stat, % of one core), and from the counter: states received,
 states answered (a joint_command with that stamp arrived) and answered in real time (it
@@ -57,6 +64,7 @@ CASES = {
     'shear_feedback_controller': 'shear_feedback_on',
 }
 RESULTS = os.path.join(BENCH_DIR, 'results')
+FLOORS = {'floor (events)': 'events', 'floor (wait set)': 'waitset'}   # row -> --spin
 
 
 # ====================================================================== children
@@ -138,6 +146,56 @@ def probe_result(window, states, cmds, rate):
             'expected_states': (window[1] - window[0]) / period_ns}
 
 
+def child_echo(a):
+    """Answer each joint_states with fixed command bytes stamped like it (the floor)."""
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rclpy.signals import SignalHandlerOptions
+    from sensor_msgs.msg import JointState
+    from shaftbeam_ros.ros.cdr import JointStateWriter
+    stop = threading.Event()
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    install_sigint_stop(stop)
+    node = rclpy.create_node('bench_floor_echo')
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)   # the controllers'
+    pub = node.create_publisher(JointState, 'joint_command', qos)
+    cmd = JointStateWriter(['motor']).pack(0, 0, (0.0, 0.0, 0.0))
+    head, tail = cmd[:4], cmd[12:]          # the stamp (sec, nanosec) is bytes 4..12
+    publish = pub.publish
+    n = [0]
+
+    def on_state(data):
+        publish(head + data[4:12] + tail)
+        n[0] += 1
+    sub = node.create_subscription(JointState, 'joint_states', on_state, qos, raw=True)
+    if a.spin == 'events':
+        from rclpy.experimental import EventsExecutor
+        ex = EventsExecutor()
+        ex.add_node(node)
+        while not stop.is_set():
+            ex.spin_once(timeout_sec=0.05)
+        ex.shutdown()
+    else:
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+        node._subscriptions.remove(sub)      # this loop takes it, not an executor
+        handle, ctx = sub.handle, node.context.handle
+        ws = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, ctx)
+        take = handle.take_message
+        with handle, ctx:
+            while not stop.is_set():
+                ws.clear_entities()
+                ws.add_subscription(handle)
+                ws.wait(50_000_000)
+                got = take(JointState, True)
+                while got is not None:
+                    on_state(got[0])
+                    got = take(JointState, True)
+    node.destroy_node()
+    rclpy.try_shutdown()
+    emit({'answered': n[0]})
+
+
 # ====================================================================== parent
 def _scenario_files(name, controller, folder):
     """Write the sim_node and controller parameter files of a scenario; return them."""
@@ -179,8 +237,10 @@ def run_case(controller, impl, seconds, domain, folder, old_tree, warmup=2.0):
     """Run sim_node, the counter and (unless controller is None) a controller; measure."""
     here = os.path.abspath(__file__)
     name = CASES.get(controller, 'shear_feedback_off')
-    scn, sim_file, ctrl_file = _scenario_files(name, controller or 'step_commander', folder)
-    tag = f'{controller or "sim_alone"}_{impl}'
+    scn, sim_file, ctrl_file = _scenario_files(
+        name, controller if controller in CASES else 'step_commander', folder)
+    tag = f'{controller or "sim_alone"}_{impl}'.replace(' ', '_').replace('(', '').replace(
+        ')', '')
     wfile = os.path.join(folder, f'window_{tag}.txt')
     logs = os.path.join(RESULTS, 'logs')
     os.makedirs(logs, exist_ok=True)
@@ -192,7 +252,11 @@ def run_case(controller, impl, seconds, domain, folder, old_tree, warmup=2.0):
                   + ([] if controller else ['--no-controller']), 86,
                   os.path.join(logs, f'controllers_{tag}_probe.log'), extra_env=_env(domain))
     ctrl = None
-    if controller:
+    if controller in FLOORS:
+        ctrl = Child(['python', here, '--role', 'echo', '--spin', FLOORS[controller]], 86,
+                     os.path.join(logs, f'controllers_{tag}_controller.log'),
+                     extra_env=_env(domain))
+    elif controller:
         from shaftbeam_ros.interface import CONTROLLER_MODULES
         path = old_tree if impl == 'old' else REPO
         ctrl = Child(['python', '-m', CONTROLLER_MODULES[controller], '--ros-args',
@@ -274,6 +338,9 @@ def run(seconds, domain, old_tree, impls=('new', 'old')):
            'old_commit': OLD_COMMIT, 'offline': offline_rate(), 'runs': []}
     with tempfile.TemporaryDirectory(prefix='bench_ctl_') as folder:
         res['runs'].append(run_case(None, '-', seconds, domain, folder, old_tree))
+        for floor in FLOORS:
+            print(f'bench_controllers: {floor}', file=sys.stderr, flush=True)
+            res['runs'].append(run_case(floor, '-', seconds, domain, folder, old_tree))
         for controller in CASES:
             for impl in impls:
                 print(f'bench_controllers: {controller} ({impl})', file=sys.stderr, flush=True)
@@ -320,7 +387,9 @@ def markdown(res):
 def main(argv=None):
     """Parse arguments; run as the parent or a child role."""
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    ap.add_argument('--role', choices=('parent', 'probe'), default='parent')
+    ap.add_argument('--role', choices=('parent', 'probe', 'echo'), default='parent')
+    ap.add_argument('--spin', choices=tuple(FLOORS.values()), default='events',
+                    help=argparse.SUPPRESS)
     ap.add_argument('--window')
     ap.add_argument('--rate', type=float, default=1000.0)
     ap.add_argument('--no-controller', action='store_true')
@@ -336,6 +405,8 @@ def main(argv=None):
     a = ap.parse_args(argv)
     if a.role == 'probe':
         return child_probe(a)
+    if a.role == 'echo':
+        return child_echo(a)
     if not 0 <= a.domain <= 232:
         ap.error(f'--domain must be within 0..232, got {a.domain}')
     seconds = a.seconds or (5.0 if a.quick else 20.0)
