@@ -39,7 +39,7 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from shaftbeam_ros.ros import cdr
+from shaftbeam_ros.ros import _cdr_read, cdr
 from std_msgs.msg import Float64
 
 pytestmark = pytest.mark.timeout(120)
@@ -605,6 +605,62 @@ def test_read_joint_command_mutated_many_names_differential(names, data):
             ref = _command_ref(sample)
             assert ref is not None, f'read bytes rclpy refuses: {sample.hex()}'
             assert _same_command(got, ref)
+
+
+def _full_read(data):
+    """Read a command with no remembered layout (the walk itself)."""
+    _cdr_read._layout = None
+    return cdr.read_joint_command(data)
+
+
+@_settings(300)
+@given(msg=joint_states(max_names=5, max_len=5), data=st.data())
+@example(msg=_joint_state(['motor'], '', 1, 2, [0.5], [], [0.0]), data=None)
+def test_read_joint_command_known_layout_is_the_walk_with_new_values(msg, data):
+    """A command laid out as the last one read: rclpy's reading of it, new values and all."""
+    first = serialize_message(msg)
+    read = _full_read(first)                       # None: declined (left to rclpy)
+    assert read is None or _same_command(read, _command_ref(first))
+    # the same layout, new stamp, positions and efforts (velocity, names, frame kept)
+    n_p, n_e = len(msg.position), len(msg.effort)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = (data.draw(SEC), data.draw(NSEC)) \
+        if data else (7, 8)
+    msg.position = data.draw(st.lists(FLOATS, min_size=n_p, max_size=n_p)) if data \
+        else [-1.25] * n_p
+    msg.effort = data.draw(st.lists(FLOATS, min_size=n_e, max_size=n_e)) if data \
+        else [3.5] * n_e
+    second = serialize_message(msg)
+    assert len(second) == len(first)
+    got = cdr.read_joint_command(second)          # after reading ``first``
+    want = _full_read(second)
+    assert (got is None and want is None) or _same_command(got, want)
+    if want is not None:
+        assert _same_command(got, _command_ref(second))
+
+
+def test_read_joint_command_known_layout_skips_the_walk(monkeypatch):
+    """The next command of a controller is read without walking it (no _Reader made)."""
+    w = cdr.JointStateWriter(['motor'])
+    _full_read(w.pack(1, 2, (0.5, 0.0, 0.25)))
+    monkeypatch.setattr(_cdr_read, '_Reader', None)      # a walk raises TypeError
+    got = cdr.read_joint_command(w.pack(5, 6, (-2.0, 0.0, 7.5)))
+    assert got == cdr.JointCommand(('motor',), 1, 0, -2.0, 7.5)
+    with pytest.raises(TypeError):                       # a changed velocity: walked
+        cdr.read_joint_command(w.pack(5, 6, (-2.0, 1.0, 7.5)))
+
+
+@pytest.mark.parametrize('value', [0x00, 0x01, 0x06, 0x6d, 0x80, 0xff])
+def test_read_joint_command_known_layout_any_other_byte_is_walked(value):
+    """After a controller's command, each single-byte change: exactly what the walk says."""
+    ref = cdr.JointStateWriter(['motor']).pack(3, 4, (0.5, 0.0, 0.0))
+    for i in range(len(ref)):
+        mutated = ref[:i] + bytes([value]) + ref[i + 1:]
+        _full_read(ref)
+        got = cdr.read_joint_command(mutated)     # the layout of ``ref`` remembered
+        want = _full_read(mutated)
+        assert (got is None and want is None) or _same_command(got, want), (i, mutated.hex())
+        if want is not None:
+            assert _same_command(want, _command_ref(mutated)), i
 
 
 @_settings(40)

@@ -239,6 +239,48 @@ def joint_command_from(names, position, effort):
                         float(effort[i]) if 0 <= i < len(effort) else None)
 
 
+_LAYOUT_MAX_BYTES = 1024          # commands up to this size have their layout remembered
+_layout = None                    # the last command read in full (see _read_known_layout)
+
+
+def _read_known_layout(data):
+    """
+    Read a command laid out as the last one read in full; None if it is not.
+
+    A controller sends the same names, frame and array lengths every period: only the stamp
+    and the values change.  The last command read in full is remembered as its bytes
+    except the stamp and the two values read (motor's position and effort); bytes equal to
+    those everywhere else are the same walk of the same message, so they get the same
+    reading with the new values, at a fraction of the walk's cost.  Anything else (another
+    length, another name, a velocity that changed, other padding) returns None and is read
+    in full.
+    """
+    known = _layout                   # one read: another thread may replace it meanwhile
+    if known is None or len(data) != known[0]:
+        return None
+    _, spans, op, oe, cmd = known
+    for start, end, part in spans:
+        if data[start:end] != part:
+            return None
+    return JointCommand(cmd[0], cmd[1], cmd[2],
+                        None if op is None else _F64.unpack_from(data, op)[0],
+                        None if oe is None else _F64.unpack_from(data, oe)[0])
+
+
+def _remember_layout(data, op, oe, cmd):
+    """Remember a command read in full: its bytes but the stamp and the values at op, oe."""
+    global _layout
+    if len(data) > _LAYOUT_MAX_BYTES:
+        return
+    cuts = [(4, 12)] + sorted((o, o + 8) for o in (op, oe) if o is not None)
+    spans, start = [], 0
+    for a, b in cuts:
+        spans.append((start, a, bytes(data[start:a])))
+        start = b
+    spans.append((start, len(data), bytes(data[start:])))
+    _layout = (len(data), tuple(spans), op, oe, cmd)
+
+
 def read_joint_command(data):
     """
     Read what a command needs from ``sensor_msgs/JointState`` bytes.
@@ -247,7 +289,10 @@ def read_joint_command(data):
     most :data:`MAX_ITEMS` names and values per array), but the names are not all decoded:
     above 64 of them one numpy pass over the words locates them and 'motor' (the pass
     proves its reading, else the bytes are declined), and the arrays are bounds-checked,
-    not unpacked.  Bounded cost: ~40 us for 4,096 names (docs/performance.md).
+    not unpacked.  Bounded cost: ~40 us for 4,096 names (docs/performance.md).  A command
+    laid out byte for byte as the last one read in full (same length, names, frame, array
+    lengths; only the stamp and the motor's position / effort differ) is read from that
+    layout without the walk (:func:`_read_known_layout`).
 
     Parameters
     ----------
@@ -262,10 +307,14 @@ def read_joint_command(data):
         or NUL-containing name among more than 64): the caller falls back to rclpy.
 
     """
+    cmd = _read_known_layout(data)
+    if cmd is not None:
+        return cmd
     end = _payload_end(data)
     if end is None or end < 8:
         return None
     r = _Reader(data, end)
+    offsets = []
     try:
         r.pos += 8                    # header.stamp
         r.string()                    # header.frame_id
@@ -289,12 +338,15 @@ def read_joint_command(data):
                 r.align(8)
                 if r.pos + 8 * n > end:
                     return None
-            values.append(_F64.unpack_from(data, r.pos + 8 * motor)[0]
-                          if 0 <= motor < n else None)
+            offsets.append(r.pos + 8 * motor if 0 <= motor < n else None)
+            values.append(None if offsets[-1] is None
+                          else _F64.unpack_from(data, offsets[-1])[0])
             r.pos += 8 * n
     except (ValueError, struct.error, UnicodeDecodeError):
         return None
-    return JointCommand(tuple(names[:NAMES_SHOWN]), count, motor, values[0], values[2])
+    cmd = JointCommand(tuple(names[:NAMES_SHOWN]), count, motor, values[0], values[2])
+    _remember_layout(data, offsets[0], offsets[2], cmd)
+    return cmd
 
 
 def _scan_names(data, pos, end, count):
