@@ -207,7 +207,15 @@ def _callback_loop(rclpy, node, ex, pub, in_topic, stop, duration, raw=False):
     def on_echo(m):
         count[0] += 1
         pub.publish(msg)
-    node.create_subscription(JointState, in_topic, on_echo, _qos(), raw=raw)
+    sub = node.create_subscription(JointState, in_topic, on_echo, _qos(), raw=raw)
+    # one message goes round: the echo of the first one must not reach a subscription
+    # that has not matched yet (the loop would never start; seen in 2.5 s quick runs)
+    settle = time.monotonic() + 10.0
+    while not stop.is_set() and sub.get_publisher_count() == 0 and time.monotonic() < settle:
+        ex.spin_once(timeout_sec=0.01)
+    settle = time.monotonic() + 0.3          # the other side's match (it is not symmetric)
+    while time.monotonic() < settle:
+        ex.spin_once(timeout_sec=0.01)
     t0 = time.monotonic()
     pub.publish(msg)
     end = t0 + duration
@@ -216,8 +224,11 @@ def _callback_loop(rclpy, node, ex, pub, in_topic, stop, duration, raw=False):
     el = time.monotonic() - t0
     node.destroy_node()
     rclpy.try_shutdown()
-    emit({'mode': 'loop', 'wire': 'raw' if raw else 'msg', 'round_trips_per_s': count[0] / el,
-          'round_trips': count[0], 'duration_s': el})
+    res = {'mode': 'loop', 'wire': 'raw' if raw else 'msg', 'round_trips_per_s': count[0] / el,
+           'round_trips': count[0], 'duration_s': el}
+    if not count[0]:
+        res['error'] = 'the first message never came back: no round trip measured'
+    emit(res)
 
 
 def _probe_against(target_args, mode, n, domain, logdir, name, executor='events', rate=1000,

@@ -218,7 +218,8 @@ def run(quick=False, duration=None, repeats=None, logdir=None, wires=WIRES):
              'controller_cpu_pct': med(ls, 'controller_cpu_pct'),
              'round_trip_probe_cpu_pct': med(rt, 'probe_cpu_pct'),
              'round_trip_echo_cpu_pct': med(rt, 'target_cpu_pct')}
-        ok = None not in (m['periods_per_s'], m['round_trips_per_s'])
+        # no bare round trip measured (None, or 0 from a loop that never ran): no ratio
+        ok = m['periods_per_s'] is not None and bool(m['round_trips_per_s'])
         m['fraction_of_round_trip_ceiling'] = (m['periods_per_s'] / m['round_trips_per_s']
                                                if ok else None)
         per[w] = m
