@@ -135,6 +135,10 @@ def child_probe(a):
         state['stamp'] = stamp
     if a.mode != 'loop':
         node.create_subscription(JointState, in_topic, on_msg, _qos(), raw=raw)
+    else:
+        # before the wait below: its settling covers this subscription's match too (the
+        # loop's one message must not come back to a subscription not matched yet)
+        loop = _loop_subscription(node, pub, in_topic, raw)
     ex = _executor(a.executor)
     ex.add_node(node)
     end = time.monotonic() + 60.0
@@ -147,7 +151,7 @@ def child_probe(a):
         ex.spin_once(timeout_sec=0.05)
     print('READY', flush=True)
     if a.mode == 'loop':
-        return _callback_loop(rclpy, node, ex, pub, in_topic, stop, a.n / 1000.0, raw)
+        return _callback_loop(rclpy, node, ex, pub, stop, a.n / 1000.0, loop, raw)
     rng = random.Random(7)
     msg = JointState()
     msg.name = ['motor']
@@ -189,11 +193,12 @@ def child_probe(a):
     emit(res)
 
 
-def _callback_loop(rclpy, node, ex, pub, in_topic, stop, duration, raw=False):
+def _loop_subscription(node, pub, in_topic, raw=False):
     """
-    Answer every echo from its callback (like a lockstep controller); count per second.
+    Subscribe the loop's answer to every echo (like a lockstep controller).
 
     raw: the same message, serialised once, published as bytes; the echoes arrive as bytes.
+    Returns (the echo counter, the message).
     """
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
@@ -207,15 +212,13 @@ def _callback_loop(rclpy, node, ex, pub, in_topic, stop, duration, raw=False):
     def on_echo(m):
         count[0] += 1
         pub.publish(msg)
-    sub = node.create_subscription(JointState, in_topic, on_echo, _qos(), raw=raw)
-    # one message goes round: the echo of the first one must not reach a subscription
-    # that has not matched yet (the loop would never start; seen in 2.5 s quick runs)
-    settle = time.monotonic() + 10.0
-    while not stop.is_set() and sub.get_publisher_count() == 0 and time.monotonic() < settle:
-        ex.spin_once(timeout_sec=0.01)
-    settle = time.monotonic() + 0.3          # the other side's match (it is not symmetric)
-    while time.monotonic() < settle:
-        ex.spin_once(timeout_sec=0.01)
+    node.create_subscription(JointState, in_topic, on_echo, _qos(), raw=raw)
+    return count, msg
+
+
+def _callback_loop(rclpy, node, ex, pub, stop, duration, loop, raw=False):
+    """Send the loop's one message and spin for ``duration``; emit the round trips per second."""
+    count, msg = loop
     t0 = time.monotonic()
     pub.publish(msg)
     end = t0 + duration
